@@ -1,0 +1,3 @@
+"""CLI verbs (analysis)."""
+
+from . import cli  # noqa: F401

@@ -1,0 +1,3 @@
+"""CLI verbs (engine)."""
+
+from . import cli  # noqa: F401

@@ -1,0 +1,3 @@
+"""CLI verbs (sieving)."""
+
+from . import cli  # noqa: F401

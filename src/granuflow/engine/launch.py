@@ -1,0 +1,84 @@
+"""Build and start the LIGGGHTS command line (mpirun or srun)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+from ..errors import EngineError
+
+ENGINE = "liggghts"
+LAUNCHERS = ("mpirun", "srun", "none")
+INSTALL_HINT = "install it with `apt-get install -y liggghts openmpi-bin` (or run `make setup`)"
+
+
+def find_engine() -> str:
+    exe = os.environ.get("GRANUFLOW_LIGGGHTS") or shutil.which(ENGINE)
+    if not exe:
+        raise EngineError(f"LIGGGHTS executable '{ENGINE}' not found on PATH; {INSTALL_HINT}")
+    return exe
+
+
+def command(deck: str | Path, *, np: int = 1, launcher: str = "mpirun",
+            variables: dict[str, object] | None = None, log: str = "log.liggghts") -> list[str]:
+    """The argv that runs ``deck`` on ``np`` ranks. Paths are relative to the run directory."""
+    if launcher not in LAUNCHERS:
+        raise EngineError(f"launcher '{launcher}' unknown; use one of {', '.join(LAUNCHERS)}")
+    if np < 1:
+        raise EngineError(f"--np must be >= 1, got {np}")
+    argv = [find_engine(), "-in", str(deck), "-log", log, "-echo", "none", "-screen", "none"]
+    for key, value in (variables or {}).items():
+        argv += ["-var", str(key), str(value)]
+    if launcher == "mpirun":
+        mpirun = shutil.which("mpirun")
+        if not mpirun:
+            raise EngineError(f"'mpirun' not found on PATH; {INSTALL_HINT}")
+        # --bind-to none: OpenMPI pins every 1-rank job to core 0, so concurrent jobs would share it.
+        return [mpirun, "--bind-to", "none", "-np", str(np), *argv]
+    if launcher == "srun":
+        srun = shutil.which("srun")
+        if not srun:
+            raise EngineError("'srun' not found on PATH; use --launcher mpirun outside SLURM")
+        return [srun, "-n", str(np), *argv]
+    if np != 1:
+        raise EngineError("--launcher none runs a single rank; use mpirun or srun for --np > 1")
+    return argv
+
+
+def environment() -> dict[str, str]:
+    env = dict(os.environ)
+    # Containers and CI run as root; OpenMPI refuses that without these.
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    env.setdefault("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+    env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    return env
+
+
+def start(deck: str | Path, cwd: str | Path, **kwargs) -> subprocess.Popen:
+    """Start LIGGGHTS in ``cwd``; the caller watches ``cwd/log.liggghts`` and waits."""
+    argv = command(deck, **kwargs)
+    return subprocess.Popen(argv, cwd=cwd, env=environment(), stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+
+def run_blocking(deck: str | Path, cwd: str | Path, **kwargs) -> subprocess.CompletedProcess:
+    """Run LIGGGHTS to completion (for small scenes and tests); raise EngineError on failure."""
+    argv = command(deck, **kwargs)
+    proc = subprocess.run(argv, cwd=cwd, env=environment(), capture_output=True, text=True)
+    if proc.returncode != 0:
+        log = Path(cwd) / kwargs.get("log", "log.liggghts")
+        raise EngineError(f"LIGGGHTS exited with {proc.returncode}: {first_error(log, proc.stdout)}")
+    return proc
+
+
+def first_error(log: Path, fallback: str = "") -> str:
+    """The first line of a LIGGGHTS log (or fallback text) that explains a failure."""
+    text = log.read_text(errors="replace") if log.exists() else ""
+    for source in (text, fallback):
+        for line in source.splitlines():
+            if line.startswith("ERROR") or "ERROR:" in line:
+                return line.strip()
+    tail = (text or fallback).strip().splitlines()
+    return tail[-1].strip() if tail else "no output"

@@ -1,0 +1,223 @@
+"""Contact and liquid-bridge formulas, vectorised, exactly as LIGGGHTS 3.8.0 computes them.
+
+Every function takes SI values (m, kg, s, N, Pa) and numpy arrays or scalars,
+and broadcasts. Liquid content L is a volume fraction of the particle volume
+(0.12 = 12 %), the convention LIGGGHTS's ``surfaceLiquidContent`` really uses.
+
+Sources
+-------
+- Rayleigh time: Thornton & Randall (1988); the form used by LIGGGHTS's
+  ``fix check/timestep/gran``.
+- Hertz-Mindlin: Eqs. 8-9 of the study (Norouzi et al. 2016, *Coupled CFD-DEM
+  modeling*), LIGGGHTS ``normal_model_hertz``.
+- Capillary force: Rabinovich et al., Langmuir 21 (2005) 10992, Eqs. 19, 20,
+  A3 (separated) and A11 (touching), as coded in LIGGGHTS
+  ``cohesion_model_washino_capillary_viscous.h``.
+- Viscous force: Nase et al., Powder Technol. 116 (2001) 214, via Shi &
+  McCarthy, Powder Technol. 184 (2008) Eqs. 40-41, same LIGGGHTS file.
+- Rupture distance: Lian, Thornton & Adams, J. Colloid Interface Sci. 161
+  (1993) 138, capped by LIGGGHTS's neighbour cutoff ``maxSeparationDistanceRatio``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: LIGGGHTS skips a bridge whose volume is below this (``volBond1000 < 1e-14``).
+MIN_BRIDGE_VOLUME = 1e-17  # m^3
+#: LIGGGHTS default share of the particles' liquid that forms a bridge.
+DEFAULT_BRIDGE_VOLUME_FRACTION = 0.05
+#: Numerical constants of LIGGGHTS's Nase implementation (8/15 truncated as coded).
+_NASE_LOG_COEFF = 0.5333333
+_NASE_CONST = 0.9588
+
+
+# ---------------------------------------------------------------- contact mechanics
+def shear_modulus(youngs_modulus, poisson_ratio):
+    """G = Y / (2 (1 + nu))."""
+    return np.asarray(youngs_modulus) / (2.0 * (1.0 + np.asarray(poisson_ratio)))
+
+
+def rayleigh_time(radius, density, youngs_modulus, poisson_ratio):
+    """Rayleigh wave time T_R = pi r sqrt(rho/G) / (0.1631 nu + 0.8766) [s]."""
+    g = shear_modulus(youngs_modulus, poisson_ratio)
+    nu = np.asarray(poisson_ratio)
+    return np.pi * np.asarray(radius) * np.sqrt(np.asarray(density) / g) / (0.1631 * nu + 0.8766)
+
+
+def effective_radius(ri, rj):
+    """r* = ri rj / (ri + rj); LIGGGHTS's rEff (the study's Eq. 12 writes twice this)."""
+    ri, rj = np.asarray(ri, float), np.asarray(rj, float)
+    return ri * rj / (ri + rj)
+
+
+def effective_youngs_modulus(y_i, nu_i, y_j=None, nu_j=None):
+    """Y* = 1 / ((1 - nu_i^2)/Y_i + (1 - nu_j^2)/Y_j)."""
+    y_j = y_i if y_j is None else y_j
+    nu_j = nu_i if nu_j is None else nu_j
+    return 1.0 / ((1.0 - np.square(nu_i)) / y_i + (1.0 - np.square(nu_j)) / y_j)
+
+
+def hertz_normal_force(overlap, r_eff, y_eff):
+    """Elastic Hertz normal force 4/3 Y* sqrt(r* delta) delta [N] (study Eq. 8, first term)."""
+    overlap = np.clip(np.asarray(overlap, float), 0.0, None)
+    return 4.0 / 3.0 * y_eff * np.sqrt(r_eff * overlap) * overlap
+
+
+def hertz_contact_time(r_eff, m_eff, y_eff, impact_speed):
+    """Hertz elastic contact duration 2.87 (m*^2 / (r* Y*^2 v))^(1/5) [s] (Johnson 1985)."""
+    return 2.868 * (np.square(m_eff) / (r_eff * np.square(y_eff) * np.asarray(impact_speed))) ** 0.2
+
+
+def restitution_damping_factor(restitution):
+    """beta = ln e / sqrt(ln^2 e + pi^2), the damping factor of Eqs. 8-9."""
+    ln_e = np.log(np.asarray(restitution, float))
+    return ln_e / np.sqrt(ln_e**2 + np.pi**2)
+
+
+# ---------------------------------------------------------------- liquid bridges
+def particle_volume(radius):
+    return 4.0 / 3.0 * np.pi * np.asarray(radius, float) ** 3
+
+
+def bridge_volume(ri, rj, li, lj, volume_fraction=DEFAULT_BRIDGE_VOLUME_FRACTION):
+    """Vb = f (Vi Li + Vj Lj): the liquid a pair puts into its bridge [m^3]."""
+    return volume_fraction * (particle_volume(ri) * np.asarray(li) + particle_volume(rj) * np.asarray(lj))
+
+
+def effective_contact_angle(theta_i, theta_j):
+    """LIGGGHTS 3.8.0 combines contact angles as 0.5 * theta_i * theta_j (radians).
+
+    A product, not the mean its documentation states; identical at theta = 0.
+    """
+    return 0.5 * np.asarray(theta_i, float) * np.asarray(theta_j, float)
+
+
+def rupture_distance(ri, rj, vb, theta=0.0, max_sep_ratio=1.1):
+    """Largest surface gap at which a bridge exists [m].
+
+    Lian et al.: (1 + theta/2) Vb^(1/3); LIGGGHTS only sees pairs closer than
+    (maxSeparationDistanceRatio - 1)(ri + rj), so the smaller of the two governs.
+    Formation distance equals rupture distance in this model.
+    """
+    lian = (1.0 + 0.5 * np.asarray(theta)) * np.cbrt(np.asarray(vb, float))
+    cutoff = (max_sep_ratio - 1.0) * (np.asarray(ri, float) + np.asarray(rj, float))
+    return np.minimum(lian, cutoff)
+
+
+def bridge_active(gap, ri, rj, vb, theta=0.0, max_sep_ratio=1.1):
+    """True where LIGGGHTS applies a bridge force (touching pairs included)."""
+    gap = np.asarray(gap, float)
+    return (gap < rupture_distance(ri, rj, vb, theta, max_sep_ratio)) & (np.asarray(vb) >= MIN_BRIDGE_VOLUME)
+
+
+def capillary_force(gap, r_eff, vb, surface_tension, theta=0.0):
+    """Signed normal capillary force along n = (xi - xj)/|xi - xj| [N]; negative = attractive.
+
+    gap > 0: Rabinovich Eq. 19-20 with d_sp-sp from A3; gap <= 0 (touching):
+    Rabinovich A11 with the LIGGGHTS overlap correction. Zero where Vb is below
+    LIGGGHTS's threshold. Does not apply the rupture criterion (see bridge_active).
+    """
+    gap, r_eff, vb = np.broadcast_arrays(np.asarray(gap, float), np.asarray(r_eff, float), np.asarray(vb, float))
+    theta = np.broadcast_to(np.asarray(theta, float), gap.shape)
+    out = np.zeros(gap.shape)
+    ok = vb >= MIN_BRIDGE_VOLUME
+    sep = ok & (gap > 0)
+    touch = ok & (gap <= 0)
+    pref = 2.0 * np.pi * r_eff * surface_tension
+    if np.any(touch):
+        g, r, v, t = gap[touch], r_eff[touch], vb[touch], theta[touch]
+        out[touch] = -pref[touch] * np.cos(t) * (1.0 - g * np.sqrt(np.pi * r / (2.0 * v)))
+    if np.any(sep):
+        g, r, v, t = gap[sep], r_eff[sep], vb[sep], theta[sep]
+        k = -1.0 + np.sqrt(1.0 + 2.0 * v / (np.pi * r * g * g))
+        d_spsp = 0.5 * g * k
+        alpha = np.sqrt(g / r * k)
+        out[sep] = -pref[sep] * (np.cos(t) / (1.0 + g / (2.0 * d_spsp)) + np.sin(alpha) * np.sin(alpha + t))
+    return out
+
+
+def lubrication_ratio(gap, r_eff, min_sep_ratio):
+    """max(minSep, gap/rEff): LIGGGHTS caps the lubrication singularity at minSep * rEff.
+
+    Touching pairs use minSep itself. minSeparationDistanceRatio is a ratio to rEff.
+    """
+    gap = np.asarray(gap, float)
+    ratio = np.maximum(min_sep_ratio, gap / np.asarray(r_eff, float))
+    return np.where(gap <= 0, min_sep_ratio, ratio)
+
+
+def viscous_normal_force(vn, gap, r_eff, viscosity, min_sep_ratio):
+    """Nase normal lubrication force -6 pi mu rEff vn / max(minSep, gap/rEff) [N].
+
+    vn = (vi - vj) . n, n = (xi - xj)/|xi - xj|; signed like capillary_force.
+    """
+    return -6.0 * np.pi * viscosity * np.asarray(r_eff) * np.asarray(vn) / lubrication_ratio(gap, r_eff, min_sep_ratio)
+
+
+def viscous_tangential_coefficient(gap, r_eff, viscosity, min_sep_ratio):
+    """c such that F_visc,t = c * v_t,rel: -6 pi mu rEff (8/15 ln(1/ratio) + 0.9588) [N s/m]."""
+    ratio = lubrication_ratio(gap, r_eff, min_sep_ratio)
+    return -6.0 * np.pi * viscosity * np.asarray(r_eff) * (_NASE_LOG_COEFF * np.log(1.0 / ratio) + _NASE_CONST)
+
+
+def relative_tangential_velocity(delta, vi, vj, ri, rj, omega_i, omega_j):
+    """Tangential relative surface velocity of a pair, as LIGGGHTS's bridge model forms it.
+
+    delta = xi - xj (minimum image), arrays of shape (n, 3). Returns (n, 3).
+    """
+    delta = np.asarray(delta, float)
+    r = np.linalg.norm(delta, axis=-1, keepdims=True)
+    n = delta / r
+    vr = np.asarray(vi, float) - np.asarray(vj, float)
+    vt = vr - np.sum(vr * n, axis=-1, keepdims=True) * n
+    ri = np.asarray(ri, float)[..., None]
+    rj = np.asarray(rj, float)[..., None]
+    wr = (ri * np.asarray(omega_i, float) + rj * np.asarray(omega_j, float)) / r
+    return vt - np.cross(wr, delta)
+
+
+def bridge_forces(delta, ri, rj, li, lj, vi, vj, omega_i, omega_j, *,
+                  surface_tension, viscosity, theta=0.0, min_sep_ratio=0.02,
+                  max_sep_ratio=1.1, volume_fraction=DEFAULT_BRIDGE_VOLUME_FRACTION):
+    """Liquid-bridge force of each pair, as LIGGGHTS applies it to particle i.
+
+    Returns a dict of arrays: gap, active, f_cap (signed normal), f_visc_n (signed
+    normal), f_visc_t (magnitude), f_bridge = |F_cap + F_visc| (0 where inactive),
+    and force (n, 3), the bridge force vector on i.
+    """
+    delta = np.asarray(delta, float)
+    dist = np.linalg.norm(delta, axis=-1)
+    n = delta / dist[:, None]
+    ri, rj = np.asarray(ri, float), np.asarray(rj, float)
+    gap = dist - ri - rj
+    r_eff = effective_radius(ri, rj)
+    vb = bridge_volume(ri, rj, li, lj, volume_fraction)
+    active = bridge_active(gap, ri, rj, vb, theta, max_sep_ratio)
+    vn = np.sum((np.asarray(vi, float) - np.asarray(vj, float)) * n, axis=-1)
+    f_cap = np.where(active, capillary_force(gap, r_eff, vb, surface_tension, theta), 0.0)
+    f_vn = np.where(active, viscous_normal_force(vn, gap, r_eff, viscosity, min_sep_ratio), 0.0)
+    vt = relative_tangential_velocity(delta, vi, vj, ri, rj, omega_i, omega_j)
+    ft = np.where(active[:, None], viscous_tangential_coefficient(gap, r_eff, viscosity, min_sep_ratio)[:, None] * vt, 0.0)
+    force = (f_cap + f_vn)[:, None] * n + ft
+    return {
+        "gap": gap,
+        "active": active,
+        "f_cap": f_cap,
+        "f_visc_n": f_vn,
+        "f_visc_t": np.linalg.norm(ft, axis=-1),
+        "f_bridge": np.linalg.norm(force, axis=-1),
+        "force": force,
+    }
+
+
+# ---------------------------------------------------------------- drum and sieve kinematics
+def drum_froude(diameter, rpm, g=9.81):
+    """Fr = D omega^2 / (2 g) (the study's definition)."""
+    omega = 2.0 * np.pi * np.asarray(rpm) / 60.0
+    return np.asarray(diameter) * omega**2 / (2.0 * g)
+
+
+def sieve_froude(amplitude, frequency, g=9.81):
+    """Fr_s = A omega^2 / g with omega = 2 pi frequency."""
+    return np.asarray(amplitude) * (2.0 * np.pi * np.asarray(frequency)) ** 2 / g
