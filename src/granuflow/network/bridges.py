@@ -1,0 +1,195 @@
+"""The liquid-bridge network of one frame: which pairs hold a bridge, and its forces.
+
+Two sources of candidate pairs give the same edge set:
+- ``pairs_from_dump``: the pairs LIGGGHTS lists in a ``compute pair/gran/local`` dump
+  (every touching pair, and every non-touching pair that holds a bridge);
+- ``pairs_from_state``: a KD-tree search on the atom state alone, one tree per size
+  class (2-3x faster than one tree over all sizes, see the analysis notes), with
+  periodic axes passed to the tree as ``boxsize``.
+Either way the bridge test and the forces are then recomputed from the state by
+``granuflow.physics.bridge_forces`` (LIGGGHTS's own definitions), because the dump's
+force is the total (contact + bridge) only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .. import physics
+from ..dump import Frame
+from ..errors import ConfigError, DumpError
+from ..state import ParticleState
+
+#: Pairs handled per call of the force kernel, to bound temporary memory (~0.4 GB at this size).
+CHUNK = 400_000
+
+
+@dataclass(frozen=True)
+class BridgeModel:
+    """Parameters of LIGGGHTS's ``cohesion washino/capillary/viscous`` (defaults: the study, Table 3).
+
+    surface_tension [N/m], viscosity [Pa s], contact_angle [degrees], min_sep_ratio
+    (lubrication cap as a fraction of rEff), max_sep_ratio (LIGGGHTS neighbour cutoff
+    as a multiple of ri + rj), volume_fraction (share of the pair's liquid in a bridge).
+    """
+
+    surface_tension: float = 0.073
+    viscosity: float = 1.0e-3
+    contact_angle: float = 0.0
+    min_sep_ratio: float = 0.02
+    max_sep_ratio: float = 1.1
+    volume_fraction: float = physics.DEFAULT_BRIDGE_VOLUME_FRACTION
+
+    def __post_init__(self):
+        bounds = {"surface_tension": (0, math.inf), "viscosity": (0, math.inf), "contact_angle": (0, 180),
+                  "min_sep_ratio": (0, math.inf), "max_sep_ratio": (1, math.inf), "volume_fraction": (0, 1)}
+        for name, (lo, hi) in bounds.items():
+            value = getattr(self, name)
+            if not (lo <= value <= hi) or (name == "max_sep_ratio" and value == 1):
+                raise ConfigError(f"bridge model {name}={value} is out of range [{lo}, {hi}]")
+
+    @property
+    def theta(self) -> float:
+        """The contact angle LIGGGHTS 3.8.0 uses for a pair of equal angles (radians)."""
+        t = math.radians(self.contact_angle)
+        return float(physics.effective_contact_angle(t, t))
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass
+class BridgeNetwork:
+    """One edge per active bridge; i < j are row indices into the state, forces are magnitudes [N]."""
+
+    n_particles: int
+    i: np.ndarray
+    j: np.ndarray
+    id_i: np.ndarray
+    id_j: np.ndarray
+    gap: np.ndarray
+    f_cap: np.ndarray
+    f_visc_n: np.ndarray
+    f_visc_t: np.ndarray
+    f_bridge: np.ndarray
+
+    #: edges.csv columns, in order (the design's contract).
+    COLUMNS = ("id_i", "id_j", "gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")
+
+    def __len__(self) -> int:
+        return len(self.i)
+
+    @property
+    def weight(self) -> np.ndarray:
+        """The study's edge weight |F_cap + F_visc|."""
+        return self.f_bridge
+
+    def table(self) -> dict[str, np.ndarray]:
+        return {c: getattr(self, c) for c in self.COLUMNS}
+
+
+# ---------------------------------------------------------------- candidate pairs
+def canonical_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs as (min, max) rows, duplicates and self-pairs removed, sorted."""
+    a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
+    keep = a != b
+    key = np.unique(a[keep] * (max(int(b.max(initial=0)), 0) + 1) + b[keep])
+    n = max(int(b.max(initial=0)), 0) + 1
+    return key // n, key % n
+
+
+def pairs_from_dump(frame: Frame, state: ParticleState) -> tuple[np.ndarray, np.ndarray]:
+    """Row pairs of the state listed in a pair/gran/local frame (columns id_i, id_j)."""
+    if frame.timestep != state.timestep:
+        raise DumpError(f"{frame.path}: pair frame is at step {frame.timestep}, atoms at step {state.timestep}")
+    rows_i = state.rows_of(frame.column("id_i").round().astype(np.int64))
+    rows_j = state.rows_of(frame.column("id_j").round().astype(np.int64))
+    return canonical_pairs(rows_i, rows_j)
+
+
+def size_classes(radius: np.ndarray, max_classes: int = 8) -> np.ndarray:
+    """Class index per particle: one per distinct radius, or log-spaced bins if polydisperse."""
+    values, inverse = np.unique(radius, return_inverse=True)
+    if len(values) <= max_classes:
+        return inverse
+    edges = np.geomspace(values[0], values[-1] * (1 + 1e-12), max_classes + 1)
+    return np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, max_classes - 1)
+
+
+def _tree_coordinates(state: ParticleState, reach: float):
+    """Coordinates >= 0 and a boxsize: periodic axes wrap; others get room so nothing wraps."""
+    box = state.box
+    x = box.wrap(state.x)
+    x = x - np.where(box.periodic_mask, box.lo, x.min(axis=0, initial=0.0) if len(x) else 0.0)
+    size = np.where(box.periodic_mask, box.length, 2.0 * (x.max(axis=0, initial=0.0) + 2.0 * reach) + 1.0)
+    x = np.where(x >= size, 0.0, x)  # mod can round up to exactly the period
+    periodic = box.periodic_mask
+    if np.any(periodic) and np.any(reach >= 0.5 * box.length[periodic]):
+        raise ConfigError("a periodic box is shorter than two bridge lengths; cannot find pairs by KD-tree")
+    return x, size
+
+
+def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarray, np.ndarray]:
+    """Row pairs whose centres are closer than max_sep_ratio (ri + rj): every pair LIGGGHTS could bridge."""
+    cls = size_classes(state.radius)
+    n_cls = int(cls.max(initial=-1)) + 1
+    rmax = np.array([state.radius[cls == c].max() for c in range(n_cls)])
+    reach = model.max_sep_ratio * 2.0 * rmax.max(initial=0.0)
+    x, size = _tree_coordinates(state, reach)
+    members = [np.flatnonzero(cls == c) for c in range(n_cls)]
+    trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
+    found_i, found_j = [], []
+    for a in range(n_cls):
+        for b in range(a, n_cls):
+            r = model.max_sep_ratio * (rmax[a] + rmax[b])
+            if a == b:
+                p = trees[a].query_pairs(r, output_type="ndarray")
+                pi, pj = p[:, 0], p[:, 1]
+            else:
+                m = trees[a].sparse_distance_matrix(trees[b], r, output_type="ndarray")
+                pi, pj = m["i"], m["j"]
+            found_i.append(members[a][pi])
+            found_j.append(members[b][pj])
+    if not found_i:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    return canonical_pairs(np.concatenate(found_i), np.concatenate(found_j))
+
+
+# ---------------------------------------------------------------- forces
+def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel) -> dict:
+    """physics.bridge_forces for row pairs (i, j), minimum-image, chunked; force is on i."""
+    parts = []
+    for s in range(0, len(i), CHUNK):
+        a, b = i[s:s + CHUNK], j[s:s + CHUNK]
+        delta = state.box.minimum_image(state.x[a] - state.x[b])
+        parts.append(physics.bridge_forces(
+            delta, state.radius[a], state.radius[b], state.liquid[a], state.liquid[b],
+            state.v[a], state.v[b], state.omega[a], state.omega[b],
+            surface_tension=model.surface_tension, viscosity=model.viscosity, theta=model.theta,
+            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio,
+            volume_fraction=model.volume_fraction))
+    if not parts:
+        empty = {k: np.empty(0) for k in ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")}
+        return {**empty, "active": np.empty(0, bool), "force": np.empty((0, 3))}
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel) -> BridgeNetwork:
+    """The active bridges among candidate row pairs (i, j)."""
+    f = pair_forces(state, i, j, model)
+    on = f["active"]
+    i, j = i[on], j[on]
+    return BridgeNetwork(
+        n_particles=len(state), i=i, j=j, id_i=state.id[i], id_j=state.id[j], gap=f["gap"][on],
+        f_cap=np.abs(f["f_cap"][on]), f_visc_n=np.abs(f["f_visc_n"][on]), f_visc_t=f["f_visc_t"][on],
+        f_bridge=f["f_bridge"][on])
+
+
+def network_from_state(state: ParticleState, model: BridgeModel, pairs: Frame | None = None) -> BridgeNetwork:
+    """Bridge network with candidates from a pair frame if given, else from the KD-tree."""
+    i, j = pairs_from_dump(pairs, state) if pairs is not None else pairs_from_state(state, model)
+    return bridge_network(state, i, j, model)
