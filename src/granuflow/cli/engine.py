@@ -1,3 +1,61 @@
-"""CLI verbs (engine)."""
+"""CLI verbs for the engine side: check a config, render a scene, run a deck."""
 
-from . import cli  # noqa: F401
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from . import cli
+
+
+@cli.command()
+@click.argument("config", type=click.Path(path_type=Path))
+def check(config: Path) -> None:
+    """Validate CONFIG (schema, then physics); print the derived plan."""
+    from ..config import load
+
+    study = load(config)
+    click.echo(f"{config}: ok (config hash {study.hash})")
+    click.echo(f"  fines' Rayleigh time {study.rayleigh_time():.3g} s; timestep "
+               f"{study['simulation']['timestep']:g} s = {study['simulation']['timestep'] / study.rayleigh_time():.2f} T_R")
+    click.echo(f"  granulation: {study['drum']['revolutions']} rev at {study['drum']['rpm']} rpm = "
+               f"{study.granulate_steps()} steps")
+    for fill in study["sweep"]["fill_levels"]:
+        c = study.counts(fill)
+        click.echo(f"  fill {fill:g}: {c.fines} fines + {c.seeds} seeds")
+    click.echo(f"  sweep: {len(study.points())} points (fill x liquid)")
+
+
+@cli.command()
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option("--scene", required=True, help="Scene to render: fill, granulate, sieve.")
+@click.option("--fill", "fill", type=float, required=True, help="Fill level f (fraction, e.g. 0.04).")
+@click.option("--liquid", type=float, default=None, help="Liquid content L on the seeds (fraction, e.g. 0.12).")
+@click.option("--from", "source", type=click.Path(path_type=Path), default=None,
+              help="Completed run dir this scene starts from (granulate: a fill run).")
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Deck directory to write.")
+def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, out: Path) -> None:
+    """Render SCENE of CONFIG at one sweep point into a self-contained deck directory."""
+    from ..config import load
+    from ..scenes.render import Point, render as render_scene
+
+    deck = render_scene(load(config), scene, Point(fill, liquid), out, source)
+    click.echo(f"rendered {scene} -> {deck}")
+
+
+@cli.command()
+@click.argument("deck", type=click.Path(path_type=Path))
+@click.option("--np", "np", type=int, default=None, help="MPI ranks (default: engine.np of the config).")
+@click.option("--launcher", type=click.Choice(["mpirun", "srun", "none"]), default=None,
+              help="How to start LIGGGHTS (default: engine.launcher of the config).")
+@click.option("--force", is_flag=True, help="Run again from scratch even if complete.")
+@click.option("--fresh", is_flag=True, help="Ignore restart files and start from step 0.")
+def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bool) -> None:
+    """Run a rendered DECK with LIGGGHTS; resume from its last restart file if it was interrupted."""
+    from ..engine.runner import run as run_deck
+
+    record = run_deck(deck, np=np, launcher=launcher, force=force, fresh=fresh)
+    end = record.get("markers", {}).get("end", {})
+    why = f", ended by {end['reason']}" if end.get("reason") else ""
+    click.echo(f"{record['scene']} complete: {record.get('steps')} steps in {record['wall_seconds']} s{why}")

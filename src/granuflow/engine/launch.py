@@ -28,7 +28,8 @@ def command(deck: str | Path, *, np: int = 1, launcher: str = "mpirun",
         raise EngineError(f"launcher '{launcher}' unknown; use one of {', '.join(LAUNCHERS)}")
     if np < 1:
         raise EngineError(f"--np must be >= 1, got {np}")
-    argv = [find_engine(), "-in", str(deck), "-log", log, "-echo", "none", "-screen", "none"]
+    # No "-screen none": LIGGGHTS 3.8.0 segfaults reading an STL mesh when screen is NULL.
+    argv = [find_engine(), "-in", str(deck), "-log", log, "-echo", "none"]
     for key, value in (variables or {}).items():
         argv += ["-var", str(key), str(value)]
     if launcher == "mpirun":
@@ -56,11 +57,11 @@ def environment() -> dict[str, str]:
     return env
 
 
-def start(deck: str | Path, cwd: str | Path, **kwargs) -> subprocess.Popen:
-    """Start LIGGGHTS in ``cwd``; the caller watches ``cwd/log.liggghts`` and waits."""
+def start(deck: str | Path, cwd: str | Path, *, stdout=subprocess.DEVNULL, **kwargs) -> subprocess.Popen:
+    """Start LIGGGHTS in ``cwd`` in its own process group; the caller watches the log and waits."""
     argv = command(deck, **kwargs)
-    return subprocess.Popen(argv, cwd=cwd, env=environment(), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    return subprocess.Popen(argv, cwd=cwd, env=environment(), stdout=stdout, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
 
 
 def run_blocking(deck: str | Path, cwd: str | Path, **kwargs) -> subprocess.CompletedProcess:

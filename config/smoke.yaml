@@ -1,0 +1,46 @@
+# Tiny smoke case: a 30 mm drum, coarser fines and a faster, shorter rotation, so that
+# fill + granulate run in seconds on one core. Same model and same code path as the study.
+name: smoke
+seed: 7
+
+drum:
+  diameter: 0.030
+  thickness: 0.005
+  rpm: 60
+  revolutions: 0.1
+  chord_tolerance: 1.0e-4
+
+particles:
+  fines: {diameter: 1.0e-3, density: 2900}
+  seeds: {diameter: 2.0e-3, density: 2900}
+  seed_mass_fraction: 0.5
+  bulk_packing_fraction: 0.6
+
+material:
+  youngs_modulus: 5.7e6
+  poisson_ratio: 0.3
+  friction: 0.5
+  rolling_friction: 0.02
+  restitution: 0.2
+
+liquid:
+  surface_tension: 0.073
+  viscosity: 1.0e-3
+  contact_angle: 0
+  min_separation_ratio: 0.02
+  max_separation_ratio: 1.1
+
+simulation:
+  timestep: 1.0e-5
+  thermo_interval: 200
+  restart_interval: 2000
+  settle_time: 0.15
+  settle_speed: 0.01
+
+sweep:
+  fill_levels: [0.1]
+  liquid_contents: [0.12, 0.30]
+
+engine:
+  np: 1
+  launcher: mpirun

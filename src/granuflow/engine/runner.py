@@ -1,0 +1,216 @@
+"""`granuflow run DIR`: run a rendered deck to completion, or stop with the log line that says why.
+
+Guarantees: the completion marker (run.complete.json) is written last, after every
+expected output exists and the scene's post-processing ran; a failed run leaves no
+outputs in post/, a run.failed.json with the reason, and its restart files, so that
+running it again resumes from the last restart instead of starting over.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import logging
+import os
+import re
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+
+from .. import __version__
+from ..errors import DeckError, EngineError
+from ..scenes.deck import COMPLETE, FAILED, now, read_manifest, sha256
+from . import launch
+from .logwatch import LogState, LogWatcher
+
+log = logging.getLogger(__name__)
+LOG = "log.liggghts"
+SCREEN = "screen.txt"
+_RESTART = re.compile(r"\.(\d+)\.restart$")
+
+
+def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
+    found = []
+    for p in (run_dir / "restart").glob("*.restart"):
+        m = _RESTART.search(p.name)
+        if m and p.stat().st_size > 0:
+            found.append((int(m.group(1)), p))
+    if not found:
+        return None
+    step, path = max(found)
+    return path, step
+
+
+class _Progress:
+    """tqdm bar on a terminal; a log line every 30 s otherwise (SLURM and Snakemake logs)."""
+
+    def __init__(self, total: int, dt: float, label: str):
+        self.total, self.dt, self.label = total, dt, label
+        self.t0 = time.monotonic()
+        self._last = 0.0
+        self.bar = None
+        if sys.stderr.isatty():
+            from tqdm import tqdm
+            self.bar = tqdm(total=total, unit="step", desc=label, dynamic_ncols=True)
+
+    def update(self, step: int, first: int) -> None:
+        step = min(step, self.total)
+        if self.bar is not None:
+            self.bar.n = step
+            self.bar.set_postfix_str(f"t={step * self.dt:.4g} s")
+            self.bar.refresh()
+            return
+        now_ = time.monotonic()
+        if now_ - self._last >= 30 and step > first:
+            self._last = now_
+            rate = (step - first) / max(now_ - self.t0, 1e-9)
+            eta = (self.total - step) / rate if rate > 0 else float("inf")
+            log.info("%s: step %d/%d (%.0f%%), simulated %.4g s, ETA %.0f s", self.label, step, self.total,
+                     100 * step / self.total, step * self.dt, eta)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _clear_outputs(run_dir: Path) -> None:
+    for name in (COMPLETE, FAILED):
+        (run_dir / name).unlink(missing_ok=True)
+    shutil.rmtree(run_dir / "post", ignore_errors=True)
+
+
+def _fail(run_dir: Path, manifest: dict, reason: str, line: str = "") -> EngineError:
+    shutil.rmtree(run_dir / "post", ignore_errors=True)  # partial outputs must not look usable
+    (run_dir / FAILED).write_text(json.dumps({"scene": manifest["scene"], "reason": reason, "log_line": line,
+                                              "at": now()}, indent=2) + "\n")
+    hint = f"; restart files kept: `granuflow run {run_dir}` resumes" if latest_restart(run_dir) else ""
+    quoted = f"\n  log: {line}" if line else ""
+    return EngineError(f"{manifest['scene']} run in {run_dir} failed: {reason}{hint}{quoted}")
+
+
+def _check_expectations(state: LogState, manifest: dict) -> tuple[str, str] | None:
+    expect = manifest.get("expect") or {}
+    inserted = state.markers.get("inserted")
+    if expect and inserted:
+        for kind, want in expect.items():
+            got = int(float(inserted.get(kind, -1)))
+            if abs(got - want) > 1:
+                return (f"inserted {got} {kind} but the config asks for {want}: the loose bed does not fit "
+                        "the insertion region; lower simulation.insertion_packing",
+                        f"GRANUFLOW inserted {' '.join(f'{k}={v}' for k, v in inserted.items())}")
+    return None
+
+
+def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = None, force: bool = False,
+        fresh: bool = False) -> dict:
+    """Run the deck in `run_dir`; return the completion record. Raises EngineError/DeckError."""
+    run_dir = Path(run_dir)
+    manifest = read_manifest(run_dir)
+    plan = manifest["run"]
+    np = np or plan.get("np", 1)
+    launcher = launcher or plan.get("launcher", "mpirun")
+    if (run_dir / COMPLETE).exists() and not force:
+        log.info("%s already complete (%s); use --force to run it again", run_dir, COMPLETE)
+        return json.loads((run_dir / COMPLETE).read_text())
+    launch.command("in.liggghts", np=np, launcher=launcher)  # missing engine/launcher fails here, before any change
+    if not os.access(run_dir, os.W_OK):
+        raise DeckError(f"cannot write into {run_dir}; fix its permissions or render the deck elsewhere")
+
+    _clear_outputs(run_dir)
+    if fresh or force:
+        shutil.rmtree(run_dir / "restart", ignore_errors=True)
+    for sub in ("post", "restart", "dumps"):
+        (run_dir / sub).mkdir(exist_ok=True)
+
+    total = int(plan["max_steps"])
+    variables: dict[str, object] = {"nsteps": total}
+    deck, first = "in.liggghts", 0
+    resume = latest_restart(run_dir) if plan.get("resumable") else None
+    if resume:
+        path, first = resume
+        deck = "in.resume.liggghts"
+        variables = {"restart_file": path.relative_to(run_dir).as_posix(), "nsteps": max(total - first, 0)}
+        log.info("resuming %s from %s (step %d of %d)", run_dir, path.name, first, total)
+    (run_dir / LOG).unlink(missing_ok=True)
+
+    watcher = LogWatcher(run_dir / LOG, plan.get("vmax_limit"))
+    progress = _Progress(total, plan["timestep"], f"{manifest['scene']} {run_dir.name}")
+    started, t0 = now(), time.monotonic()
+    with open(run_dir / SCREEN, "w") as screen:
+        proc = launch.start(deck, run_dir, np=np, launcher=launcher, variables=variables, log=LOG, stdout=screen)
+        previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+        try:
+            while proc.poll() is None:
+                state = watcher.poll()
+                if state.problem:
+                    _kill(proc)
+                    break
+                if state.last:
+                    progress.update(int(state.last.get("Step", 0)), first)
+                time.sleep(0.25)
+        except KeyboardInterrupt:
+            _kill(proc)
+            progress.close()
+            raise _fail(run_dir, manifest, "interrupted") from None
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+    progress.close()
+    state = watcher.poll()
+    if state.problem:
+        raise _fail(run_dir, manifest, state.problem, state.problem_line)
+    if proc.returncode != 0:
+        line = launch.first_error(run_dir / LOG, (run_dir / SCREEN).read_text(errors="replace"))
+        raise _fail(run_dir, manifest, f"LIGGGHTS exited with code {proc.returncode}", line)
+    bad = _check_expectations(state, manifest)
+    if bad:
+        raise _fail(run_dir, manifest, *bad)
+    missing = [o for o in plan["outputs"] if not (run_dir / o).exists()]
+    if missing:
+        raise _fail(run_dir, manifest, f"LIGGGHTS finished but did not write {', '.join(missing)}",
+                    state.last_line)
+
+    module = importlib.import_module(f"granuflow.scenes.{manifest['scene']}")
+    if hasattr(module, "finalize"):
+        try:
+            module.finalize(run_dir, manifest)
+        except Exception as exc:  # noqa: BLE001 - any post-processing failure makes the run incomplete
+            raise _fail(run_dir, manifest, f"post-processing failed: {exc}") from exc
+    products = plan["outputs"] + plan.get("derived", [])
+    absent = [o for o in products if not (run_dir / o).exists() or (run_dir / o).stat().st_size == 0]
+    if absent:
+        raise _fail(run_dir, manifest, f"outputs missing or empty after the run: {', '.join(absent)}")
+
+    record = {
+        "scene": manifest["scene"],
+        "point": manifest["point"],
+        "config_hash": manifest["config"]["hash"],
+        "granuflow": __version__,
+        "liggghts": state.version,
+        "np": np,
+        "launcher": launcher,
+        "started": started,
+        "finished": now(),
+        "wall_seconds": round(time.monotonic() - t0, 3),
+        "resumed_from_step": first,
+        "steps": int(state.last.get("Step", 0)) if state.last else None,
+        "markers": state.markers,
+        "warnings": sorted(set(state.warnings)),
+        "outputs": {o: sha256(run_dir / o) for o in products},
+    }
+    tmp = run_dir / (COMPLETE + ".tmp")
+    tmp.write_text(json.dumps(record, indent=2) + "\n")
+    os.replace(tmp, run_dir / COMPLETE)
+    return record
+
+
+def _kill(proc) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=10)
+    except (ProcessLookupError, PermissionError):
+        pass
+    except Exception:  # noqa: BLE001
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()

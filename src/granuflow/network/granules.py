@@ -1,0 +1,171 @@
+"""Granules as groups of the bridge graph: components after a weight threshold, or Leiden communities.
+
+Both return a ``Partition``: one label per particle (row of the state), granule ids
+0..G-1 ordered by decreasing mass (ties: smallest member row), so that ids are
+deterministic and granule 0 is the largest. Particles without a bridge are singlets.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from ..errors import ConfigError
+from .bridges import BridgeNetwork
+
+BACKENDS = ("igraph", "leidenalg")
+
+
+@dataclass
+class Partition:
+    """Granule label per particle, the method that made it and what it measured."""
+
+    labels: np.ndarray
+    method: str
+    param: str
+    info: dict = field(default_factory=dict)
+
+    @property
+    def n_granules(self) -> int:
+        return int(self.labels.max(initial=-1)) + 1
+
+
+def relabel(labels: np.ndarray, mass: np.ndarray | None = None) -> np.ndarray:
+    """Labels renumbered 0..G-1 by decreasing granule mass (or size), ties by first member row."""
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    weight = np.bincount(inverse, weights=mass) if mass is not None else np.bincount(inverse).astype(float)
+    order = np.lexsort((first, -weight))  # heaviest first, then by first row
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    return rank[inverse]
+
+
+def components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+    """Connected-component label per node (scipy csgraph; 3-4x faster than igraph here)."""
+    graph = coo_matrix((np.ones(len(i), np.int8), (i, j)), shape=(n, n))
+    return connected_components(graph, directed=False)[1]
+
+
+def strongest_edges(weight: np.ndarray, zeta: float) -> np.ndarray:
+    """Indices of the edges left after dropping the weakest fraction ``zeta`` (ties: stable order)."""
+    if not 0.0 <= zeta < 1.0:
+        raise ConfigError(f"zeta={zeta} must be in [0, 1)")
+    drop = int(np.floor(zeta * len(weight)))
+    return np.sort(np.argsort(weight, kind="stable")[drop:])
+
+
+def component_granules(net: BridgeNetwork, zeta: float = 0.6, mass=None) -> Partition:
+    """The study's component detection: drop the weakest zeta of bridges, granules = components."""
+    keep = strongest_edges(net.weight, zeta)
+    labels = components(net.n_particles, net.i[keep], net.j[keep])
+    threshold = float(net.weight[keep].min()) if len(keep) else 0.0
+    return Partition(relabel(labels, mass), "component", f"zeta={zeta:g}",
+                     {"zeta": zeta, "threshold_force_N": threshold, "edges_kept": int(len(keep))})
+
+
+def morton_order(x: np.ndarray, bits: int = 10) -> np.ndarray:
+    """Node order along a Z-order curve of the positions: neighbours get near ids, which makes
+    igraph's Leiden ~1.4x faster on a million particles (see the analysis notes)."""
+    if len(x) == 0:
+        return np.zeros(0, np.int64)
+    lo, hi = x.min(axis=0), x.max(axis=0)
+    q = ((x - lo) / np.where(hi > lo, hi - lo, 1.0) * (2**bits - 1)).astype(np.uint64)
+    code = np.zeros(len(x), np.uint64)
+    for b in range(bits):
+        for axis in range(3):
+            code |= ((q[:, axis] >> np.uint64(b)) & np.uint64(1)) << np.uint64(3 * b + axis)
+    return np.argsort(code, kind="stable")
+
+
+def _igraph(n, i, j):
+    import igraph
+
+    g = igraph.Graph(n=n)
+    g.add_edges(np.column_stack([i, j]))
+    return g
+
+
+def leiden_labels(n, i, j, weight, resolution=1.0, seed=0, backend="igraph", n_iterations=2):
+    """Modularity communities (the study's Eq. with P_ij = k_i k_j / 2m and resolution gamma)
+    by Leiden; returns (labels, modularity). Deterministic for a given seed."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"Leiden backend '{backend}' unknown; use one of {', '.join(BACKENDS)}")
+    if resolution <= 0:
+        raise ConfigError(f"resolution={resolution} must be > 0")
+    g = _igraph(n, i, j)
+    w = np.asarray(weight, float).tolist()
+    if backend == "igraph":
+        random.seed(seed)  # igraph's community_leiden takes no seed: it draws from Python's random
+        part = g.community_leiden(objective_function="modularity", weights=w, resolution=resolution,
+                                  n_iterations=n_iterations)
+        labels = np.asarray(part.membership)
+    else:
+        import leidenalg
+
+        part = leidenalg.find_partition(g, leidenalg.RBConfigurationVertexPartition, weights=w,
+                                        resolution_parameter=resolution, seed=seed, n_iterations=n_iterations)
+        labels = np.asarray(part.membership)
+    quality = g.modularity(labels.tolist(), weights=w, resolution=resolution) if len(w) else 0.0
+    return labels, float(quality)
+
+
+def leiden_granules(net: BridgeNetwork, resolution: float = 1.0, seed: int = 0, backend: str = "igraph",
+                    n_iterations: int = 2, positions: np.ndarray | None = None, mass=None) -> Partition:
+    """Leiden communities on the weighted bridge graph; ``positions`` enable Morton renumbering."""
+    n = net.n_particles
+    if positions is not None:
+        order = morton_order(positions)
+        new_id = np.empty(n, np.int64)
+        new_id[order] = np.arange(n)
+        labels, q = leiden_labels(n, new_id[net.i], new_id[net.j], net.weight, resolution, seed, backend,
+                                  n_iterations)
+        labels = labels[new_id]
+    else:
+        labels, q = leiden_labels(n, net.i, net.j, net.weight, resolution, seed, backend, n_iterations)
+    return Partition(relabel(labels, mass), "leiden", f"gamma={resolution:g}",
+                     {"resolution": resolution, "seed": seed, "backend": backend,
+                      "n_iterations": n_iterations, "modularity": q})
+
+
+def nmi(a: np.ndarray, b: np.ndarray) -> float:
+    """Normalised mutual information of two labelings (igraph, Danon et al. 2005)."""
+    import igraph
+
+    return float(igraph.compare_communities(a.tolist(), b.tolist(), method="nmi"))
+
+
+def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None) -> Partition:
+    """Consensus of several seeded runs: keep a bridge if its ends share a granule in more than
+    half the runs; granules = components. Records the pairwise seed-to-seed NMI."""
+    together = np.zeros(len(net), int)
+    for run in runs:
+        together += run.labels[net.i] == run.labels[net.j]
+    keep = together * 2 > len(runs)
+    labels = relabel(components(net.n_particles, net.i[keep], net.j[keep]), mass)
+    pairs = [nmi(a.labels, b.labels) for k, a in enumerate(runs) for b in runs[k + 1:]]
+    info = dict(runs[0].info)
+    info.update({"seeds": [r.info["seed"] for r in runs], "modularity_per_seed": [r.info["modularity"] for r in runs],
+                 "nmi_pairwise_mean": float(np.mean(pairs)) if pairs else 1.0,
+                 "nmi_pairwise_min": float(np.min(pairs)) if pairs else 1.0,
+                 "nmi_consensus_vs_seed": [nmi(labels, r.labels) for r in runs]})
+    info.pop("seed", None)
+    info.pop("modularity", None)
+    return Partition(labels, runs[0].method, runs[0].param, info)
+
+
+def detect(net: BridgeNetwork, method: str, *, zeta=0.6, resolution=1.0, seed=0, n_seeds=1,
+           backend="igraph", n_iterations=2, positions=None, mass=None) -> Partition:
+    """One entry point for the CLI: 'component' or 'leiden' (several seeds -> consensus)."""
+    if method == "component":
+        return component_granules(net, zeta, mass)
+    if method != "leiden":
+        raise ConfigError(f"granule method '{method}' unknown; use component or leiden")
+    if n_seeds < 1:
+        raise ConfigError(f"n_seeds={n_seeds} must be >= 1")
+    runs = [leiden_granules(net, resolution, seed + k, backend, n_iterations, positions, mass)
+            for k in range(n_seeds)]
+    return runs[0] if n_seeds == 1 else consensus_granules(net, runs, mass)

@@ -1,0 +1,96 @@
+"""Context pieces shared by the scenes: materials, liquid model, box, seeds, wall mesh."""
+
+from __future__ import annotations
+
+import hashlib
+import math
+
+from ..config import Study
+from ..geometry.drum import drum_wall
+
+#: LIGGGHTS atom types. Type 1 must exist and types start at 1.
+FINES, SEEDS, WALL = 1, 2, 3
+
+
+def fmt(x: float) -> str:
+    """Full-precision number for a deck (repr round-trips a float exactly)."""
+    return repr(float(x))
+
+
+def _is_prime(n: int) -> bool:
+    return n > 1 and all(n % k for k in range(2, int(math.isqrt(n)) + 1))
+
+
+def engine_seed(seed: int, purpose: str) -> int:
+    """A prime > 10000 (what LIGGGHTS's random generators require), derived from the config seed."""
+    h = int.from_bytes(hashlib.sha256(f"{seed}:{purpose}".encode()).digest()[:4], "big")
+    n = 10007 + h % 10_000_000
+    while not _is_prime(n):
+        n += 1
+    return n
+
+
+def materials(study: Study, ntypes: int = 3) -> dict:
+    """property/global values, one per type (particles and walls share Table 3's material)."""
+    m = study["material"]
+    per = lambda v: " ".join([fmt(v)] * ntypes)  # noqa: E731
+    per_pair = lambda v: " ".join([fmt(v)] * (ntypes * ntypes))  # noqa: E731
+    return {
+        "ntypes": ntypes,
+        "youngs": per(m["youngs_modulus"]),
+        "poisson": per(m["poisson_ratio"]),
+        "restitution": per_pair(m["restitution"]),
+        "friction": per_pair(m["friction"]),
+        "rolling": per_pair(m["rolling_friction"]),
+    }
+
+
+def liquid_model(study: Study, ntypes: int = 3) -> dict:
+    q = study["liquid"]
+    return {
+        "surface_tension": fmt(q["surface_tension"]),
+        "viscosity": fmt(q["viscosity"]),
+        "contact_angle": " ".join([fmt(q["contact_angle"])] * ntypes),  # degrees in LIGGGHTS
+        "min_sep": fmt(q["min_separation_ratio"]),
+        "max_sep": fmt(q["max_separation_ratio"]),
+        "lb_volume_fraction": fmt(q["bridge_volume_fraction"]),
+        # The default 0.05 is built in; only a different value needs modifyLbVolume.
+        "modify_lb_volume": abs(q["bridge_volume_fraction"] - 0.05) > 1e-12,
+    }
+
+
+def simulation(study: Study) -> dict:
+    s = study["simulation"]
+    return {
+        "timestep": fmt(s["timestep"]),
+        "skin": fmt(s["skin"]),
+        "thermo_interval": s["thermo_interval"],
+        "restart_interval": s["restart_interval"],
+    }
+
+
+def drum_box(study: Study) -> dict:
+    """Box around the drum: fixed in x, y (a margin beyond the wall), periodic z = [0, T]."""
+    r = study.radius * 1.02
+    return {"xlo": fmt(-r), "xhi": fmt(r), "ylo": fmt(-r), "yhi": fmt(r), "zlo": fmt(0.0),
+            "zhi": fmt(study["drum"]["thickness"])}
+
+
+def add_drum_mesh(study: Study, deck) -> str:
+    d = study["drum"]
+    return deck.add_mesh("drum", drum_wall(study.radius, 0.0, d["thickness"], d["chord_tolerance"]))
+
+
+def species(study: Study) -> dict:
+    p = study["particles"]
+    return {
+        "r_fines": fmt(p["fines"]["diameter"] / 2), "rho_fines": fmt(p["fines"]["density"]),
+        "r_seeds": fmt(p["seeds"]["diameter"] / 2), "rho_seeds": fmt(p["seeds"]["density"]),
+    }
+
+
+def speed_limit(study: Study) -> float:
+    """Particle speed that signals an unstable run: far above the wall speed or a free fall across the drum."""
+    wall = study.omega * study.radius
+    fall = math.sqrt(2 * 9.81 * study["drum"]["diameter"])
+    return 20.0 * max(wall, fall)

@@ -1,0 +1,77 @@
+"""Scene `granulate`: wet the seeds of a settled bed with liquid content L and rotate the drum.
+
+Starts from a completed `fill` run of the same fill level (its data file is
+copied into the deck). Writes the start and end states (atoms + bridge pairs),
+and a data file + per-atom liquid file that the sieve and settle scenes start from.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..config import Study
+from ..errors import DeckError
+from . import common
+from .render import completed_source
+
+TEMPLATE = "granulate.in.j2"
+NEEDS_LIQUID = True
+
+#: compute pair/gran/local keywords; with hertz/history + washino they give 33 columns.
+PAIR_KEYWORDS = "pos vel id force force_normal force_tangential torque history contactArea delta"
+PAIR_COLUMNS = 33
+ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz f_surfaceLiquidContent[0]"
+
+
+def pair_format() -> str:
+    """dump_modify format for the pair dump: ids as integers (%.0f; %d prints garbage on doubles)."""
+    cols = ["%.10g"] * PAIR_COLUMNS
+    cols[12:14] = ["%.0f", "%.0f"]  # id_i id_j; column 15 is the periodic flag
+    cols[14] = "%.0f"
+    return " ".join(cols)
+
+
+def prepare(study: Study, point, source: Path | None, deck) -> dict:
+    src = completed_source(source, "granulate", expect="fill")
+    if abs(src["point"]["fill"] - point.fill) > 1e-12:
+        raise DeckError(f"--from {source} is a fill run at fill level {src['point']['fill']}, not {point.fill}")
+    data = Path(source) / "post" / "final.data"
+    if not data.exists():
+        raise DeckError(f"--from {source} has no post/final.data; re-run it with `granuflow run {source}`")
+    drum = study["drum"]
+    steps = study.granulate_steps()
+    context = {
+        **common.simulation(study), **common.materials(study), **common.liquid_model(study),
+        "drum_mesh": common.add_drum_mesh(study, deck),
+        "bed_data": deck.add_input("bed.data", data),
+        "liquid": common.fmt(point.liquid),
+        "omega": common.fmt(study.omega),
+        "period": common.fmt(60.0 / drum["rpm"]),
+        "moving_mesh": drum["rotation"] == "moving_mesh",
+        "total_steps": steps,
+        "dump_interval": study["simulation"]["dump_interval"],
+        "pair_keywords": PAIR_KEYWORDS,
+        "pair_columns": PAIR_COLUMNS,
+        "pair_format": pair_format(),
+        "atom_columns": ATOM_COLUMNS,
+    }
+    outputs = ["post/start.atoms", "post/start.pairs", "post/final.atoms", "post/final.pairs", "post/final.data"]
+    return {
+        "template": TEMPLATE,
+        "context": context,
+        "max_steps": steps,
+        "resumable": True,
+        "outputs": outputs,
+        "derived": ["post/final.liquid"],
+        "vmax_limit": common.speed_limit(study),
+        "info": {"steps": steps, "revolutions": drum["revolutions"], "omega_rad_s": study.omega,
+                 "rotation": drum["rotation"], "source_config_hash": src["config"]["hash"],
+                 "liquid_on": "seeds (type 2) only"},
+    }
+
+
+def finalize(run_dir: Path, manifest: dict) -> None:
+    """Per-atom liquid as a LAMMPS atomfile (`variable q atomfile`), from the final atom dump."""
+    from ..datafile_liquid import atomfile_from_dump
+
+    atomfile_from_dump(run_dir / "post" / "final.atoms", run_dir / "post" / "final.liquid")

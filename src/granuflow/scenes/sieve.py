@@ -1,0 +1,148 @@
+"""Scene `sieve`: the granulated state placed on a mesh-sieve stack and shaken (study section "Sieving").
+
+`prepare` reads the granulate run's `post/final.data` + `post/final.liquid`;
+`plan` does the work from in-memory arrays, so tests can sieve hand-made states.
+See docs/sieving.md for the choices (axis mapping, tiling, levels, shaking modes).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..config import Study
+from ..datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
+from ..errors import DeckError
+from ..geometry import placement
+from ..geometry import sieve as geom
+from . import common
+
+TEMPLATE = "sieve.in.j2"
+NEEDS_LIQUID = True
+G = 9.81
+
+
+def shaking(cfg: dict) -> dict:
+    """Amplitude, angular frequency and derived values for Fr_s = A omega^2 / g."""
+    a = cfg["amplitude"]
+    omega = math.sqrt(cfg["froude"] * G / a)
+    return {"amplitude": a, "omega": omega, "period": 2 * math.pi / omega, "frequency": omega / (2 * math.pi),
+            "accel": a * omega**2, "v0": a * omega, "froude": a * omega**2 / G}
+
+
+def choose_apertures(cfg: dict, bound: float | None) -> tuple[list[float], list[float]]:
+    """(kept, skipped): skip sieves with aperture >= bound except the smallest of them (a guard)."""
+    aps = sorted(cfg["apertures"], reverse=True)
+    if bound is None or not cfg["skip_unreachable"]:
+        return aps, []
+    above = [a for a in aps if a >= bound]
+    keep_from = len(above) - 1 if above else 0
+    return aps[keep_from:], aps[:keep_from]
+
+
+def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: float, seed_tag: str = "") -> dict:
+    """Meshes, state files and template context for sieving `data` (a drum state, periodic z)."""
+    cfg = study["sieve"]
+    if np.any(data.types == common.WALL):
+        raise DeckError("the source state has atoms of the wall type 3; it must hold particles only (types 1, 2)")
+    q = study["liquid"]
+    bound = placement.cluster_passing_bound(
+        data, liquid, period=period, theta=q["contact_angle"], max_sep_ratio=q["max_separation_ratio"],
+        bridge_fraction=q["bridge_volume_fraction"])
+    kept, skipped = choose_apertures(cfg, bound)
+    shake = shaking(cfg)
+    d_max = float(data.diameter.max())
+    margin = cfg["level_margin"]
+    if margin <= shake["amplitude"] + d_max / 2 or margin >= cfg["spacing"] / 2:
+        raise DeckError(f"sieve.level_margin = {margin} m must exceed amplitude + largest radius "
+                        f"({shake['amplitude'] + d_max / 2:.4g} m) and stay below spacing/2; change it")
+
+    copies = geom.cell_periods(kept, period, cfg["wire_tolerance"])
+    ly = copies * period
+    lx = placement.cell_x(data, ly, cfg["x_clearance"])
+    n = len(kept)
+    spacing = cfg["spacing"]
+    z_top = n * spacing  # pan at z = 0
+    plates = geom.layout(kept, lx, ly, z_top, spacing=spacing, tolerance=cfg["wire_tolerance"])
+    zlo = -spacing / 2
+    rng = np.random.default_rng(common.engine_seed(study["seed"], f"sieve:offset{seed_tag}"))
+    offset = (rng.uniform(0, lx), rng.uniform(0, ly)) if cfg["random_offset"] else (0.0, 0.0)
+    bed_height = float((data.x[:, 1] + data.radius).max() - (data.x[:, 1] - data.radius).min())
+    lid_z = z_top + max(spacing, cfg["placement_gap"] + bed_height + d_max + 4 * shake["amplitude"])
+    zhi = lid_z + spacing / 4
+    placed = placement.drum_to_sieve(data, liquid, period=period, copies=copies, lx=lx, z_plate=z_top,
+                                     gap=cfg["placement_gap"], offset=offset, zlo=zlo, zhi=zhi)
+
+    meshes = []
+    for p in plates:
+        meshes.append({"id": p.name, "file": deck.add_mesh(p.name, geom.plate_mesh(p, lx, ly)),
+                       "aperture": p.aperture})
+    levels = []
+    for i, p in enumerate(plates):  # top first; the level of plate i reaches up to the plate above
+        upper = zhi if i == 0 else plates[i - 1].z - margin
+        lower = zlo if p.aperture == 0 else p.z - margin
+        levels.append({"id": f"lvl_{p.name}", "aperture": p.aperture, "zlo": common.fmt(lower),
+                       "zhi": common.fmt(upper), "z_plate": p.z})
+    state = write_data(deck.path("inputs/state.data"), placed.data)
+    deck.files["inputs/state.data"] = _hash(state)
+    liq = write_atomfile(deck.path("inputs/state.liquid"), placed.data.ids, placed.liquid,
+                         "surfaceLiquidContent (volume fraction) per atom id")
+    deck.files["inputs/state.liquid"] = _hash(liq)
+
+    sim = study["simulation"]
+    dt = sim["timestep"]
+    chunk = max(1, round(cfg["check_interval"] / dt))
+    max_steps = chunk * max(1, math.ceil(cfg["time_limit"] / (chunk * dt)))
+    total_mass = float(placed.data.mass.sum())
+    context = {
+        **common.simulation(study), **common.materials(study), **common.liquid_model(study),
+        "shaking": cfg["shaking"], "froude": common.fmt(shake["froude"]),
+        "amplitude": common.fmt(shake["amplitude"]), "omega": common.fmt(shake["omega"]),
+        "period": common.fmt(shake["period"]), "accel": common.fmt(shake["accel"]), "v0": shake["v0"],
+        "data_file": "inputs/state.data", "liquid_file": "inputs/state.liquid",
+        "meshes": meshes, "lid_z": common.fmt(lid_z), "levels": levels, "below": common.fmt(margin),
+        "chunk": chunk, "max_steps": max_steps, "min_steps": round(cfg["min_time"] / dt),
+        "steady_mass": common.fmt(cfg["steady_mass_fraction"] * total_mass),
+        "steady_checks": cfg["steady_checks"], "dump_every": cfg["dump_interval"], "rigid_clumps": [],
+    }
+    info = {
+        "apertures_kept_mm": [a * 1e3 for a in kept],
+        "apertures_skipped_mm": [a * 1e3 for a in skipped],
+        "skip_reason": (f"largest bridge-bound cluster passes <= {bound * 1e3:.3f} mm (middle side of its "
+                        "bounding box); sieves >= that are skipped except the smallest (guard)")
+        if skipped else "none skipped",
+        "cluster_bound_mm": bound * 1e3 if math.isfinite(bound) else None,
+        "cell": {"lx": lx, "ly": ly, "copies_of_drum_slab": copies, "offset": list(placed.offset)},
+        "plates": [p.as_dict() for p in plates],
+        "levels": [{k: (float(v) if k in ("zlo", "zhi") else v) for k, v in lev.items()} for lev in levels],
+        "shaking": {**shake, "mode": cfg["shaking"], "axes": "x, y, z in phase"},
+        "particles": placed.data.n, "total_mass": total_mass, "lid_z": lid_z,
+        "steady": (f"steady when < {cfg['steady_mass_fraction']} of the mass changes level per "
+                   f"{cfg['check_interval']} s check for {cfg['steady_checks']} checks in a row, after "
+                   f"{cfg['min_time']} s; else time limit {cfg['time_limit']} s"),
+        "not_written": "no pair dumps; meshes static in inertial_force mode",
+    }
+    return {
+        "template": TEMPLATE, "context": context, "max_steps": max_steps, "resumable": False,
+        "outputs": ["post/final.atoms", "post/levels.txt"],
+        "vmax_limit": 50.0 * max(shake["v0"], math.sqrt(2 * G * (lid_z - zlo))),
+        "expect": {"particles": placed.data.n}, "info": info,
+    }
+
+
+def _hash(path: Path) -> str:
+    from .deck import sha256
+    return sha256(path)
+
+
+def prepare(study: Study, point, source, deck) -> dict:
+    from .render import completed_source
+    completed_source(source, "sieve", "granulate")
+    data = read_data(Path(source) / "post/final.data")
+    ids, liquid = read_atomfile(Path(source) / "post/final.liquid")
+    if not np.array_equal(ids, data.ids):
+        raise DeckError(f"{source}/post/final.liquid does not list the same atom ids as post/final.data; "
+                        "re-run the granulate scene")
+    return plan(study, data, liquid, deck, period=study["drum"]["thickness"])
