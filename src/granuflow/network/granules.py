@@ -53,7 +53,7 @@ def components(n: int, i: np.ndarray, j: np.ndarray) -> np.ndarray:
 def strongest_edges(weight: np.ndarray, zeta: float) -> np.ndarray:
     """Indices of the edges left after dropping the weakest fraction ``zeta`` (ties: stable order)."""
     if not 0.0 <= zeta < 1.0:
-        raise ConfigError(f"zeta={zeta} must be in [0, 1)")
+        raise ConfigError(f"zeta={zeta:g} must be in [0, 1)")
     drop = int(np.floor(zeta * len(weight)))
     return np.sort(np.argsort(weight, kind="stable")[drop:])
 
