@@ -49,7 +49,7 @@ class _Progress:
     def __init__(self, total: int, dt: float, label: str):
         self.total, self.dt, self.label = total, dt, label
         self.t0 = time.monotonic()
-        self._last = 0.0
+        self._last = self.t0
         self.bar = None
         if sys.stderr.isatty():
             from tqdm import tqdm
@@ -75,14 +75,21 @@ class _Progress:
             self.bar.close()
 
 
-def _clear_outputs(run_dir: Path) -> None:
+def _clear_outputs(run_dir: Path, keep: list[str] = ()) -> None:
+    """Remove the products of an earlier attempt, except `keep` (written before the first restart)."""
     for name in (COMPLETE, FAILED):
         (run_dir / name).unlink(missing_ok=True)
-    shutil.rmtree(run_dir / "post", ignore_errors=True)
+    post = run_dir / "post"
+    if post.is_dir():
+        for p in post.iterdir():
+            if p.relative_to(run_dir).as_posix() not in keep:
+                shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
 def _fail(run_dir: Path, manifest: dict, reason: str, line: str = "") -> EngineError:
-    shutil.rmtree(run_dir / "post", ignore_errors=True)  # partial outputs must not look usable
+    # Partial outputs must not look usable; what a resume needs (written before any restart) stays.
+    keep = manifest["run"].get("resume_keeps", []) if latest_restart(run_dir) else []
+    _clear_outputs(run_dir, keep)
     (run_dir / FAILED).write_text(json.dumps({"scene": manifest["scene"], "reason": reason, "log_line": line,
                                               "at": now()}, indent=2) + "\n")
     hint = f"; restart files kept: `granuflow run {run_dir}` resumes" if latest_restart(run_dir) else ""
@@ -118,45 +125,62 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     if not os.access(run_dir, os.W_OK):
         raise DeckError(f"cannot write into {run_dir}; fix its permissions or render the deck elsewhere")
 
-    _clear_outputs(run_dir)
-    if fresh or force:
+    keeps = plan.get("resume_keeps", [])
+    resume = latest_restart(run_dir) if plan.get("resumable") and not (fresh or force) else None
+    if resume and not all((run_dir / k).exists() for k in keeps):
+        log.warning("%s: restart files found but %s missing; starting over", run_dir, ", ".join(keeps))
+        resume = None
+    if not resume:
         shutil.rmtree(run_dir / "restart", ignore_errors=True)
+    _clear_outputs(run_dir, keeps if resume else [])
+    (run_dir / FAILED).unlink(missing_ok=True)
     for sub in ("post", "restart", "dumps"):
         (run_dir / sub).mkdir(exist_ok=True)
 
     total = int(plan["max_steps"])
-    variables: dict[str, object] = {"nsteps": total}
+    variables: dict[str, object] = {}
     deck, first = "in.liggghts", 0
-    resume = latest_restart(run_dir) if plan.get("resumable") else None
     if resume:
         path, first = resume
         deck = "in.resume.liggghts"
-        variables = {"restart_file": path.relative_to(run_dir).as_posix(), "nsteps": max(total - first, 0)}
+        variables = {"restart_file": path.relative_to(run_dir).as_posix()}
         log.info("resuming %s from %s (step %d of %d)", run_dir, path.name, first, total)
     (run_dir / LOG).unlink(missing_ok=True)
 
     watcher = LogWatcher(run_dir / LOG, plan.get("vmax_limit"))
     progress = _Progress(total, plan["timestep"], f"{manifest['scene']} {run_dir.name}")
     started, t0 = now(), time.monotonic()
-    with open(run_dir / SCREEN, "w") as screen:
-        proc = launch.start(deck, run_dir, np=np, launcher=launcher, variables=variables, log=LOG, stdout=screen)
-        previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
-        try:
-            while proc.poll() is None:
-                state = watcher.poll()
-                if state.problem:
-                    _kill(proc)
-                    break
-                if state.last:
-                    progress.update(int(state.last.get("Step", 0)), first)
-                time.sleep(0.25)
-        except KeyboardInterrupt:
-            _kill(proc)
-            progress.close()
-            raise _fail(run_dir, manifest, "interrupted") from None
-        finally:
-            signal.signal(signal.SIGTERM, previous)
-    progress.close()
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)  # scancel / Snakemake send SIGTERM
+    try:
+        with open(run_dir / SCREEN, "w") as screen:
+            proc = launch.start(deck, run_dir, np=np, launcher=launcher, variables=variables, log=LOG, stdout=screen)
+            try:
+                while proc.poll() is None:
+                    state = watcher.poll()
+                    if state.problem:
+                        break
+                    if state.last:
+                        progress.update(int(state.last.get("Step", 0)), first)
+                    time.sleep(0.25)
+            finally:
+                _kill(proc)
+                progress.close()
+        return _conclude(run_dir, manifest, watcher, proc, np=np, launcher=launcher, started=started, t0=t0,
+                         first=first)
+    except KeyboardInterrupt:
+        raise _fail(run_dir, manifest, "interrupted") from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_interrupt(*_):
+    raise KeyboardInterrupt
+
+
+def _conclude(run_dir: Path, manifest: dict, watcher: LogWatcher, proc, *, np, launcher, started, t0,
+              first) -> dict:
+    """Check what the finished engine left, post-process, and write the completion marker last."""
+    plan = manifest["run"]
     state = watcher.poll()
     if state.problem:
         raise _fail(run_dir, manifest, state.problem, state.problem_line)
@@ -206,6 +230,8 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
 
 
 def _kill(proc) -> None:
+    if proc.poll() is not None:
+        return
     try:
         os.killpg(proc.pid, signal.SIGTERM)
         proc.wait(timeout=10)

@@ -63,6 +63,7 @@ def prepare(study: Study, point, source: Path | None, deck) -> dict:
         "resumable": True,
         "outputs": outputs,
         "derived": ["post/final.liquid"],
+        "resume_keeps": ["post/start.atoms", "post/start.pairs"],
         "vmax_limit": common.speed_limit(study),
         "info": {"steps": steps, "revolutions": drum["revolutions"], "omega_rad_s": study.omega,
                  "rotation": drum["rotation"], "source_config_hash": src["config"]["hash"],

@@ -92,6 +92,7 @@ def render(study: Study, scene: str, point: Point, out: Path, source: Path | Non
                 "resumable": plan.get("resumable", False),
                 "outputs": plan["outputs"],
                 "derived": plan.get("derived", []),
+                "resume_keeps": plan.get("resume_keeps", []),
                 "vmax_limit": plan.get("vmax_limit"),
                 "np": study["engine"]["np"],
                 "launcher": study["engine"]["launcher"],
