@@ -47,6 +47,25 @@ sweep:
   fill_levels: [0.04, 0.08, 0.16]
   liquid_contents: [0.12, 0.30]
 
+sieve:                         # DEM sieving (scene `sieve`), study section "Sieving"
+  apertures: [8.0e-3, 5.656854249492381e-3, 4.0e-3, 2.8284271247461903e-3, 2.0e-3, 1.4142135623730951e-3, 1.0e-3, 5.0e-4]  # m, sqrt(2) series + 0.5 mm; pan added
+  spacing: 0.0254              # m between plates (half-height 200 mm test sieves)
+  wire_tolerance: 0.4          # wire width within 40 % of ISO 3310-1 nominal after fitting whole pitches
+  froude: 1.5                  # Fr_s = A omega^2 / g
+  amplitude: 1.0e-3            # m per axis (x, y, z in phase); ASSUMPTION: the study gives only Fr_s
+  shaking: inertial_force      # or moving_mesh (reference); see docs/sieving.md for the benchmark
+  skip_unreachable: true       # no sieves above the largest bridge-bound cluster (one guard kept)
+  level_margin: 5.0e-3         # m: levels start this far below each plate
+  placement_gap: 2.0e-4        # m between the bed's bottom and the top plate
+  x_clearance: 2.0e-3          # m between the bed and its periodic x image
+  random_offset: true          # bed at a seed-dependent x,y offset in the cell
+  check_interval: 0.02         # s between level-mass checks
+  steady_mass_fraction: 1.0e-3 # steady: < this fraction of the mass changes level per check ...
+  steady_checks: 3             # ... for this many checks in a row ...
+  min_time: 0.1                # s ... after at least this much shaking
+  time_limit: 2.0              # s, longest shaking
+  dump_interval: 0             # steps between snapshots; 0 = final state only
+
 engine:
   np: 2                        # MPI ranks per run
   launcher: mpirun             # srun inside SLURM

@@ -41,6 +41,11 @@ sweep:
   fill_levels: [0.1]
   liquid_contents: [0.12, 0.30]
 
+sieve:                         # tiny stack: the smoke bed's fines are 1 mm, seeds 2 mm
+  apertures: [4.0e-3, 2.8284271247461903e-3, 2.0e-3, 1.4142135623730951e-3]
+  time_limit: 0.4
+  min_time: 0.1
+
 engine:
   np: 1
   launcher: mpirun

@@ -42,8 +42,12 @@ def choose_apertures(cfg: dict, bound: float | None) -> tuple[list[float], list[
     return aps[keep_from:], aps[:keep_from]
 
 
-def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: float, seed_tag: str = "") -> dict:
-    """Meshes, state files and template context for sieving `data` (a drum state, periodic z)."""
+def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: float, seed_tag: str = "",
+         rigid_clumps=()) -> dict:
+    """Meshes, state files and template context for sieving `data` (a drum state, periodic z).
+
+    rigid_clumps: lists of source ids each integrated as one rigid body (in every copy of the slab).
+    """
     cfg = study["sieve"]
     if np.any(data.types == common.WALL):
         raise DeckError("the source state has atoms of the wall type 3; it must hold particles only (types 1, 2)")
@@ -105,7 +109,8 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         "meshes": meshes, "lid_z": common.fmt(lid_z), "levels": levels, "below": common.fmt(margin),
         "chunk": chunk, "max_steps": max_steps, "min_steps": round(cfg["min_time"] / dt),
         "steady_mass": common.fmt(cfg["steady_mass_fraction"] * total_mass),
-        "steady_checks": cfg["steady_checks"], "dump_every": cfg["dump_interval"], "rigid_clumps": [],
+        "steady_checks": cfg["steady_checks"], "dump_every": cfg["dump_interval"],
+        "rigid_clumps": [[int(i) + c * int(data.ids.max()) for i in ids] for c in range(copies) for ids in rigid_clumps],
     }
     info = {
         "apertures_kept_mm": [a * 1e3 for a in kept],
@@ -127,6 +132,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
     return {
         "template": TEMPLATE, "context": context, "max_steps": max_steps, "resumable": False,
         "outputs": ["post/final.atoms", "post/levels.txt"],
+        "derived": ["post/gsd.csv", "post/levels.csv", "post/gsd.png"],
         "vmax_limit": 50.0 * max(shake["v0"], math.sqrt(2 * G * (lid_z - zlo))),
         "expect": {"particles": placed.data.n}, "info": info,
     }
@@ -146,3 +152,14 @@ def prepare(study: Study, point, source, deck) -> dict:
         raise DeckError(f"{source}/post/final.liquid does not list the same atom ids as post/final.data; "
                         "re-run the granulate scene")
     return plan(study, data, liquid, deck, period=study["drum"]["thickness"])
+
+
+def finalize(run_dir: Path, manifest: dict) -> None:
+    """The sieving GSD, per-level table and plot in post/ (what `granuflow sieve` also writes)."""
+    from .. import sieving
+
+    result = sieving.analyse(run_dir)
+    mode = manifest["info"]["shaking"]["mode"]
+    sieving.write_gsd_csv(Path(run_dir) / "post/gsd.csv", result, mode)
+    sieving.write_levels_csv(Path(run_dir) / "post/levels.csv", result)
+    sieving.plot(Path(run_dir) / "post/gsd.png", result)
