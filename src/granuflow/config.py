@@ -93,16 +93,21 @@ def _describe(error: jsonschema.ValidationError) -> str:
         return f"{prefix}{missing}: required key is missing"
     key = _key(error.absolute_path)
     shown = json.dumps(error.instance) if not isinstance(error.instance, (dict, list)) else type(error.instance).__name__
-    allowed = {
-        "minimum": f">= {val}{unit}",
-        "maximum": f"<= {val}{unit}",
-        "exclusiveMinimum": f"> {val}{unit}",
-        "exclusiveMaximum": f"< {val}{unit}",
-        "type": f"a value of type {val}",
-        "enum": "one of " + ", ".join(map(str, val or [])),
-        "minItems": f"at least {val} item(s)",
+    templates = {
+        "minimum": ">= {v}{u}",
+        "maximum": "<= {v}{u}",
+        "exclusiveMinimum": "> {v}{u}",
+        "exclusiveMaximum": "< {v}{u}",
+        "type": "a value of type {v}",
+        "minItems": "at least {v} item(s)",
         "uniqueItems": "no repeated values",
-    }.get(kw, error.message)
+    }
+    if kw == "enum":
+        allowed = "one of " + ", ".join(map(str, val))
+    elif kw in templates:
+        allowed = templates[kw].format(v=val, u=unit)
+    else:
+        allowed = error.message
     return f"{key} = {shown}{unit}: not allowed; allowed: {allowed}"
 
 
