@@ -11,13 +11,15 @@ from ..errors import EngineError
 
 ENGINE = "liggghts"
 LAUNCHERS = ("mpirun", "srun", "none")
-INSTALL_HINT = "install it with `apt-get install -y liggghts openmpi-bin` (or run `make setup`)"
+INSTALL_HINT = "install it with `apt-get install -y liggghts openmpi-bin` (the README's quick-start commands do this)"
 
 
 def find_engine() -> str:
-    exe = os.environ.get("GRANUFLOW_LIGGGHTS") or shutil.which(ENGINE)
+    """The LIGGGHTS executable: $GRANUFLOW_LIGGGHTS if set, else `liggghts` on PATH."""
+    name = os.environ.get("GRANUFLOW_LIGGGHTS") or ENGINE
+    exe = shutil.which(name)
     if not exe:
-        raise EngineError(f"LIGGGHTS executable '{ENGINE}' not found on PATH; {INSTALL_HINT}")
+        raise EngineError(f"LIGGGHTS executable '{name}' not found; {INSTALL_HINT}")
     return exe
 
 
