@@ -49,3 +49,9 @@ sieve:                         # tiny stack: the smoke bed's fines are 1 mm, see
 engine:
   np: 1
   launcher: mpirun
+
+analysis:
+  frames: [final, start]
+  component_zetas: [0.6]
+  leiden_resolutions: [1.0]
+  leiden_seeds: 2

@@ -236,6 +236,51 @@ properties:
       time_limit: {description: Longest shaking time (the run ends there if never steady)., type: number, exclusiveMinimum: 0, maximum: 1000, default: 2.0, unit: s}
       dump_interval: {description: Steps between snapshot dumps (0 = final state only)., type: integer, minimum: 0, maximum: 100000000, default: 0, unit: steps}
 
+  analysis:
+    description: Granule detection on the granulated state (and on the wetted, unrotated control).
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      frames:
+        description: >
+          States to analyse: `final` (after rotation) and `start` (seeds just wetted, drum not yet
+          turned; the control that shows what the network methods find without granulation).
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {enum: [start, final]}
+        default: [final, start]
+        unit: "-"
+      component_zetas:
+        description: "Component detection: fractions zeta of the weakest bridges dropped."
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, minimum: 0, exclusiveMaximum: 1}
+        default: [0.6]
+        unit: "-"
+      leiden_resolutions:
+        description: "Community detection: Leiden modularity resolutions gamma."
+        type: array
+        minItems: 1
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0, maximum: 100}
+        default: [0.5, 1.0, 1.5]
+        unit: "-"
+      leiden_seeds:
+        description: Leiden runs with consecutive seeds (from `seed`); more than one gives a consensus and the seed-to-seed NMI.
+        type: integer
+        minimum: 1
+        maximum: 100
+        default: 3
+        unit: "-"
+      leiden_backend:
+        description: "igraph's built-in Leiden (8x faster at the same modularity) or leidenalg."
+        enum: [igraph, leidenalg]
+        default: igraph
+        unit: "-"
+
   engine:
     description: How LIGGGHTS is launched.
     type: object

@@ -84,8 +84,13 @@ class DeckWriter:
         return rel
 
     def commit(self, manifest: dict) -> Path:
+        """Move the staged deck to `out`. Re-rendering an identical deck keeps the existing one,
+        with its run products and restart files, so that an interrupted run can still resume."""
         manifest = {**manifest, "files": dict(sorted(self.files.items()))}
         (self.staging / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+        if _same_deck(self.out, manifest):
+            self.discard()
+            return self.out
         if self.out.exists():
             if not (self.out / MANIFEST).exists() and any(self.out.iterdir()):
                 self.discard()
@@ -96,6 +101,18 @@ class DeckWriter:
 
     def discard(self) -> None:
         shutil.rmtree(self.staging, ignore_errors=True)
+
+
+_IDENTITY = ("deck_format", "scene", "point", "config", "template", "source", "files", "run", "expect")
+
+
+def _same_deck(out: Path, manifest: dict) -> bool:
+    try:
+        old = json.loads((out / MANIFEST).read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    new = json.loads(json.dumps(manifest, sort_keys=True))  # same normalisation as on disk
+    return all(old.get(k) == new.get(k) for k in _IDENTITY)
 
 
 def read_manifest(deck: Path) -> dict:

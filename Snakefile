@@ -1,0 +1,25 @@
+# granuflow: wet drum granulation sweep (fill level x liquid content), run with
+#   snakemake --cores 2                                   (the study, config/config.yaml)
+#   snakemake --cores 2 --configfile config/smoke.yaml    (tiny smoke case)
+#   snakemake --profile workflow/profiles/slurm           (SLURM)
+# Rules call the granuflow CLI; nothing here a user could not run by hand.
+from snakemake.utils import min_version
+
+min_version("8.0")
+
+
+configfile: "config/config.yaml"
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/fill.smk"
+include: "workflow/rules/granulate.smk"
+include: "workflow/rules/granules.smk"
+include: "workflow/rules/sieve.smk"
+
+
+rule all:
+    input:
+        granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json", fill=FILLS, liquid=LIQUIDS),
+        network=network_gsds(),
+        sieve=expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS),
