@@ -96,9 +96,10 @@ class BridgeNetwork:
 def canonical_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Pairs as (min, max) rows, duplicates and self-pairs removed, sorted."""
     a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
-    keep = a != b
-    key = np.unique(a[keep] * (max(int(b.max(initial=0)), 0) + 1) + b[keep])
-    n = max(int(b.max(initial=0)), 0) + 1
+    n = int(b.max(initial=0)) + 1
+    key = (a * n + b)[a != b]
+    key.sort()  # sort + neighbour test: numpy 2's hash-based np.unique is ~8x slower here
+    key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
     return key // n, key % n
 
 

@@ -1,0 +1,1 @@
+"""Benchmarks: synthetic inputs, time and peak memory per stage."""

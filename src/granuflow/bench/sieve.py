@@ -1,0 +1,88 @@
+"""Shaking-mode benchmark: moving meshes vs static stack + inertial force, on one granulated state.
+
+For each mode and each of two seeds (the seed moves the bed to a different x,y offset in
+the periodic cell, i.e. where it lands on the wires), render + run the sieve scene and
+take its wall time and GSD. Then:
+- mode difference: KS and W1 (log size) between the two modes' GSDs at the same seed;
+- scatter: KS and W1 between the two seeds within one mode.
+The fast mode may be the default only if every mode difference is within the larger
+seed scatter of the same metric. Runs are sequential; the timing is only meaningful when
+nothing else runs on the machine (the table records the load average beside it).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import time
+from pathlib import Path
+
+from .. import config, sieving
+from ..engine.runner import run
+from ..gsd import distances
+from ..scenes.render import Point, render
+
+MODES = ("inertial_force", "moving_mesh")
+
+
+def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float, liquid: float,
+                  seeds=(1, 2), time_limit: float | None = None, np: int | None = None) -> dict:
+    study = config.load(config_path)
+    workdir = Path(workdir)
+    runs = {}
+    for mode in MODES:
+        for seed in seeds:
+            raw = copy.deepcopy(study.cfg)
+            raw["seed"] = seed
+            raw["sieve"]["shaking"] = mode
+            if time_limit is not None:
+                raw["sieve"]["time_limit"] = time_limit
+            s = config.Study(config.validate(raw), path=config_path)
+            out = workdir / f"{mode}.seed{seed}"
+            render(s, "sieve", Point(fill, liquid), out, source=source)
+            load = os.getloadavg()[0]
+            t0 = time.monotonic()
+            record = run(out, np=np, force=True)
+            wall = time.monotonic() - t0
+            result = sieving.analyse(out)
+            runs[(mode, seed)] = {"wall_s": wall, "engine_s": record["wall_seconds"], "load_before": load,
+                                  "end": result.end_reason, "t_end": result.end_time, "gsd": result.gsd(),
+                                  "steps": record.get("steps"), "dir": str(out)}
+    diffs = {f"modes@seed{s}": distances(runs[(MODES[0], s)]["gsd"], runs[(MODES[1], s)]["gsd"]) for s in seeds}
+    scatter = {f"seeds@{m}": distances(runs[(m, seeds[0])]["gsd"], runs[(m, seeds[1])]["gsd"]) for m in MODES}
+    within = all(d[k] <= max(sc[k] for sc in scatter.values()) + 1e-12 for d in diffs.values() for k in ("ks", "w1_log"))
+    speedup = (sum(runs[(MODES[1], s)]["engine_s"] for s in seeds)
+               / sum(runs[(MODES[0], s)]["engine_s"] for s in seeds))
+    return {"runs": runs, "mode_difference": diffs, "seed_scatter": scatter, "speedup": speedup,
+            "fast_mode_within_scatter": within,
+            "default": MODES[0] if within else MODES[1]}
+
+
+def table_markdown(res: dict) -> str:
+    lines = ["| mode | seed | engine wall [s] | steps | ended by | t_end [s] | load avg before |",
+             "|---|---|---|---|---|---|---|"]
+    for (mode, seed), r in res["runs"].items():
+        lines.append(f"| {mode} | {seed} | {r['engine_s']:.1f} | {r['steps']} | {r['end']} | {r['t_end']:.3g} | "
+                     f"{r['load_before']:.2f} |")
+    lines += ["", "| comparison | KS | W1 (ln size) |", "|---|---|---|"]
+    for name, d in {**res["mode_difference"], **res["seed_scatter"]}.items():
+        lines.append(f"| {name} | {d['ks']:.4f} | {d['w1_log']:.4f} |")
+    lines += ["", f"moving_mesh / inertial_force engine time: {res['speedup']:.2f}x; "
+              f"mode difference within seed scatter: {res['fast_mode_within_scatter']} -> default `{res['default']}`"]
+    return "\n".join(lines) + "\n"
+
+
+def write(res: dict, out: Path) -> Path:
+    """Markdown table at `out`, and the same numbers as JSON beside it (out.with_suffix('.json'))."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(table_markdown(res))
+    plain = {
+        "runs": [{"mode": m, "seed": s, **{k: v for k, v in r.items() if k != "gsd"},
+                  "gsd": {"size_mm": r["gsd"].size_mm.tolist(), "cum": r["gsd"].cum_mass_fraction.tolist()}}
+                 for (m, s), r in res["runs"].items()],
+        **{k: v for k, v in res.items() if k != "runs"},
+    }
+    out.with_suffix(".json").write_text(json.dumps(plain, indent=2) + "\n")
+    return out
