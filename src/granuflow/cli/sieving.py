@@ -35,3 +35,31 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
     click.echo(f"{run_dir}: {result.end_reason} at t = {result.end_time:.3g} s; "
                f"{len(result.mass)} levels, {result.total:.4g} kg; d10 {q['d10_mm']:.3g} mm, "
                f"d50 {q['d50_mm']:.3g} mm, d90 {q['d90_mm']:.3g} mm -> {out}")
+
+
+def _bench_group():
+    from .analysis import bench  # the `bench` group lives with the other benchmarks
+    return bench
+
+
+@_bench_group().command("sieve")
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option("--from", "source", required=True, type=click.Path(path_type=Path),
+              help="Completed granulate run dir: the state both modes sieve.")
+@click.option("--fill", type=float, required=True, help="Fill level of that run (fraction).")
+@click.option("--liquid", type=float, required=True, help="Liquid content of that run (fraction).")
+@click.option("--workdir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Where the four sieve runs (2 modes x 2 seeds) go.")
+@click.option("--seeds", default="1,2", help="Two seeds (bed offsets in the cell) for the run-to-run scatter.")
+@click.option("--time-limit", type=float, default=None, help="Override sieve.time_limit [s].")
+@click.option("--np", "np", type=int, default=None, help="MPI ranks (default: engine.np of the config).")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="Markdown table to write (numbers also as JSON beside it).")
+def bench_sieve(config, source, fill, liquid, workdir, seeds, time_limit, np, out):
+    """Shaking modes: run time, GSD difference (KS, W1) and seed scatter; which mode may be the default."""
+    from ..bench.sieve import run_benchmark, table_markdown, write
+
+    res = run_benchmark(config, source, workdir, fill=fill, liquid=liquid,
+                        seeds=tuple(int(s) for s in seeds.split(",")), time_limit=time_limit, np=np)
+    write(res, out)
+    click.echo(table_markdown(res))
