@@ -7,9 +7,11 @@ rule run_fill:
     params:
         deck=lambda w: f"{RESULTS}/fill/f{w.fill}",
         config=section_hash("seed", "drum", "particles", "material", "simulation"),
+        cfg=CFG,
+        launcher=LAUNCHER,
     threads: NP
     resources:
         tasks=NP,
     shell:
-        "(granuflow render {CFG} --scene fill --fill {wildcards.fill} --out {params.deck}"
-        " && granuflow run {params.deck} --np {threads} --launcher {LAUNCHER}) > {log} 2>&1"
+        "(granuflow render {params.cfg} --scene fill --fill {wildcards.fill} --out {params.deck}"
+        " && granuflow run {params.deck} --np {threads} --launcher {params.launcher}) > {log} 2>&1"

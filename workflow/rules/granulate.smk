@@ -10,10 +10,12 @@ rule run_granulate:
         deck=lambda w: f"{RESULTS}/granulate/f{w.fill}_L{w.liquid}",
         source=lambda w: f"{RESULTS}/fill/f{w.fill}",
         config=section_hash("seed", "drum", "particles", "material", "liquid", "simulation"),
+        cfg=CFG,
+        launcher=LAUNCHER,
     threads: NP
     resources:
         tasks=NP,
     shell:
-        "(granuflow render {CFG} --scene granulate --fill {wildcards.fill} --liquid {wildcards.liquid}"
+        "(granuflow render {params.cfg} --scene granulate --fill {wildcards.fill} --liquid {wildcards.liquid}"
         " --from {params.source} --out {params.deck}"
-        " && granuflow run {params.deck} --np {threads} --launcher {LAUNCHER}) > {log} 2>&1"
+        " && granuflow run {params.deck} --np {threads} --launcher {params.launcher}) > {log} 2>&1"

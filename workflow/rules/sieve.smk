@@ -10,11 +10,13 @@ rule run_sieve:
         deck=lambda w: f"{RESULTS}/sieve/f{w.fill}_L{w.liquid}/deck",
         source=lambda w: f"{RESULTS}/granulate/f{w.fill}_L{w.liquid}",
         config=section_hash("seed", "material", "liquid", "simulation", "sieve"),
+        cfg=CFG,
+        launcher=LAUNCHER,
     threads: NP
     resources:
         tasks=NP,
     shell:
-        "(granuflow render {CFG} --scene sieve --fill {wildcards.fill} --liquid {wildcards.liquid}"
+        "(granuflow render {params.cfg} --scene sieve --fill {wildcards.fill} --liquid {wildcards.liquid}"
         " --from {params.source} --out {params.deck}"
-        " && granuflow run {params.deck} --np {threads} --launcher {LAUNCHER}"
+        " && granuflow run {params.deck} --np {threads} --launcher {params.launcher}"
         " && granuflow sieve {params.deck} --out {output.gsd}) > {log} 2>&1"
