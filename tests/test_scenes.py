@@ -101,3 +101,12 @@ def test_granulate_needs_a_completed_fill(smoke_study, fill_run, granulate_run, 
         render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g", source=fresh)
     assert not (tmp_path / "g").exists()
     assert not list(tmp_path.glob(".g.*")), "no staging directory left behind"
+
+
+def test_granulate_refuses_a_bed_filled_with_other_particles(fill_run, smoke_raw, tmp_path):
+    from granuflow import config
+
+    smoke_raw["particles"]["seeds"]["density"] = 1500
+    other = config.Study(config.validate(smoke_raw))
+    with pytest.raises(DeckError, match=r"was filled with other particles settings \(seeds\); re-run the fill"):
+        render(other, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g", source=fill_run)

@@ -35,6 +35,14 @@ def prepare(study: Study, point, source: Path | None, deck) -> dict:
     src = completed_source(source, "granulate", expect="fill")
     if abs(src["point"]["fill"] - point.fill) > 1e-12:
         raise DeckError(f"--from {source} is a fill run at fill level {src['point']['fill']}, not {point.fill}")
+    for section in ("drum", "particles", "material"):
+        theirs = src["config"]["values"][section]
+        ours = {k: v for k, v in study[section].items() if k not in ("rpm", "revolutions", "rotation")}
+        theirs = {k: v for k, v in theirs.items() if k in ours}
+        if theirs != ours:
+            diff = sorted(k for k in ours if theirs.get(k) != ours[k])
+            raise DeckError(f"--from {source} was filled with other {section} settings ({', '.join(diff)}); "
+                            "re-run the fill scene with this config")
     data = Path(source) / "post" / "final.data"
     if not data.exists():
         raise DeckError(f"--from {source} has no post/final.data; re-run it with `granuflow run {source}`")
