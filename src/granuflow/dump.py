@@ -348,7 +348,7 @@ def _box_lines(box: Box) -> str:
     return f"ITEM: BOX BOUNDS {flags}\n{rows}"
 
 
-def format_frame(item: str, timestep: int, box: Box, columns, data: np.ndarray, fmt: str = "%.10g") -> str:
+def format_frame(item: str, timestep: int, box: Box, columns, data: np.ndarray, fmt: str | list[str] = "%.10g") -> str:
     """One frame as LIGGGHTS writes it (``item`` is 'ATOMS' or 'ENTRIES')."""
     import io
 
@@ -362,7 +362,7 @@ def format_frame(item: str, timestep: int, box: Box, columns, data: np.ndarray, 
     return out.getvalue()
 
 
-def write_dump(path: str | Path, item: str, frames, fmt: str = "%.10g") -> None:
+def write_dump(path: str | Path, item: str, frames, fmt: str | list[str] = "%.10g") -> None:
     """Write frames [(timestep, box, columns, data), ...]; ``.gz`` compresses."""
     opener = gzip.open if str(path).endswith(".gz") else open
     with opener(path, "wt") as fh:

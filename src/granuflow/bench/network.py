@@ -98,7 +98,9 @@ def write_pair_dump(path, box, table, rows_i, rows_j):
     delta = table[rows_i, 4:7] - table[rows_j, 4:7]
     delta -= box.length * np.round(delta / box.length)
     cols[:, 32] = table[rows_i, 2] + table[rows_j, 2] - np.linalg.norm(delta, axis=1)
-    write_dump(path, "ENTRIES", [(0, box, [f"c_pairs[{k}]" for k in range(1, 34)], cols)], fmt="%g")
+    # ids as %.0f, the rest %g, as the granulate scene writes them
+    fmt = ["%g"] * 12 + ["%.0f"] * 3 + ["%g"] * 18
+    write_dump(path, "ENTRIES", [(0, box, [f"c_pairs[{k}]" for k in range(1, 34)], cols)], fmt=fmt)
 
 
 # ---------------------------------------------------------------- measuring
@@ -149,7 +151,7 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
     try:
         box, table = synthetic_packing(n_particles, seed)
         atoms = work / "atoms.dump"
-        write_dump(atoms, "ATOMS", [(0, box, ATOM_COLUMNS, table)], fmt="%g")
+        write_dump(atoms, "ATOMS", [(0, box, ATOM_COLUMNS, table)], fmt=["%d", "%d"] + ["%g"] * 12)
         pairs = None
         if with_pairs:
             from ..dump import AtomDumpReader, state_from_frame
