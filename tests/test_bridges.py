@@ -130,7 +130,7 @@ def test_pair_dump_and_kdtree_give_the_same_edges(liggghts_run):
     assert len(from_dump) >= 30
     np.testing.assert_array_equal(from_dump.i, from_tree.i)
     np.testing.assert_array_equal(from_dump.j, from_tree.j)
-    np.testing.assert_array_equal(from_dump.f_bridge, from_tree.f_bridge)
+    np.testing.assert_allclose(from_dump.f_bridge, from_tree.f_bridge, rtol=1e-9)  # dump gap vs positions
     # the KD-tree finds more candidates (dry non-touching) than LIGGGHTS lists, yet the same bridges
     assert len(pairs_from_state(state, model)[0]) > len(pairs_from_dump(pairs, state)[0])
 

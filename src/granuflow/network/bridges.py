@@ -93,23 +93,32 @@ class BridgeNetwork:
 
 
 # ---------------------------------------------------------------- candidate pairs
-def canonical_pairs(i: np.ndarray, j: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs as (min, max) rows, duplicates and self-pairs removed, sorted."""
+def canonical_pairs(i: np.ndarray, j: np.ndarray, *extra: np.ndarray):
+    """Pairs as (min, max) rows, duplicates and self-pairs removed, sorted; ``extra`` per-pair
+    arrays follow (first occurrence kept)."""
     a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
     n = int(b.max(initial=0)) + 1
-    key = (a * n + b)[a != b]
-    key.sort()  # sort + neighbour test: numpy 2's hash-based np.unique is ~8x slower here
-    key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
-    return key // n, key % n
+    keep = a != b
+    key = (a * n + b)[keep]
+    # sort + neighbour test: numpy 2's hash-based np.unique is ~8x slower here
+    order = np.argsort(key, kind="stable") if extra else None
+    key = key[order] if extra else np.sort(key)
+    first = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, bool)
+    key = key[first]
+    out = (key // n, key % n)
+    return out + tuple(np.asarray(e)[keep][order][first] for e in extra) if extra else out
 
 
-def pairs_from_dump(frame: Frame, state: ParticleState) -> tuple[np.ndarray, np.ndarray]:
-    """Row pairs of the state listed in a pair/gran/local frame (columns id_i, id_j)."""
+def pairs_from_dump(frame: Frame, state: ParticleState):
+    """Row pairs of the state listed in a pair/gran/local frame (columns id_i, id_j), and
+    LIGGGHTS's own gap (-delta) where the frame has ``delta``, else None."""
     if frame.timestep != state.timestep:
         raise DumpError(f"{frame.path}: pair frame is at step {frame.timestep}, atoms at step {state.timestep}")
     rows_i = state.rows_of(frame.column("id_i").round().astype(np.int64))
     rows_j = state.rows_of(frame.column("id_j").round().astype(np.int64))
-    return canonical_pairs(rows_i, rows_j)
+    if not frame.has("delta"):
+        return (*canonical_pairs(rows_i, rows_j), None)
+    return canonical_pairs(rows_i, rows_j, -frame.column("delta"))
 
 
 def size_classes(radius: np.ndarray, max_classes: int = 8) -> np.ndarray:
@@ -161,12 +170,21 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
 
 
 # ---------------------------------------------------------------- forces
-def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel) -> dict:
-    """physics.bridge_forces for row pairs (i, j), minimum-image, chunked; force is on i."""
+def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,
+                gap: np.ndarray | None = None) -> dict:
+    """physics.bridge_forces for row pairs (i, j), minimum-image, chunked; force is on i.
+
+    ``gap`` (e.g. LIGGGHTS's -delta from the pair dump) replaces the gap from positions:
+    atom dumps print positions with 6 digits (1e-8 m), and the capillary force jumps at
+    contact (the separated Rabinovich branch tends to (1 + sin^2 alpha) times the touching
+    one), so near-contact pairs need LIGGGHTS's own gap."""
     parts = []
     for s in range(0, len(i), CHUNK):
         a, b = i[s:s + CHUNK], j[s:s + CHUNK]
         delta = state.box.minimum_image(state.x[a] - state.x[b])
+        if gap is not None:
+            dist = np.linalg.norm(delta, axis=1)
+            delta *= ((state.radius[a] + state.radius[b] + gap[s:s + CHUNK]) / dist)[:, None]
         parts.append(physics.bridge_forces(
             delta, state.radius[a], state.radius[b], state.liquid[a], state.liquid[b],
             state.v[a], state.v[b], state.omega[a], state.omega[b],
@@ -179,9 +197,10 @@ def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: Bridg
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel) -> BridgeNetwork:
-    """The active bridges among candidate row pairs (i, j)."""
-    f = pair_forces(state, i, j, model)
+def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,
+                   gap: np.ndarray | None = None) -> BridgeNetwork:
+    """The active bridges among candidate row pairs (i, j) (optional known gaps, see pair_forces)."""
+    f = pair_forces(state, i, j, model, gap)
     on = f["active"]
     i, j = i[on], j[on]
     return BridgeNetwork(
@@ -192,5 +211,7 @@ def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: Br
 
 def network_from_state(state: ParticleState, model: BridgeModel, pairs: Frame | None = None) -> BridgeNetwork:
     """Bridge network with candidates from a pair frame if given, else from the KD-tree."""
-    i, j = pairs_from_dump(pairs, state) if pairs is not None else pairs_from_state(state, model)
-    return bridge_network(state, i, j, model)
+    if pairs is None:
+        return bridge_network(state, *pairs_from_state(state, model), model)
+    i, j, gap = pairs_from_dump(pairs, state)
+    return bridge_network(state, i, j, model, gap)
