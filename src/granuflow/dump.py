@@ -113,7 +113,15 @@ class Frame:
                             f"'{name}'; columns: {' '.join(self.columns)}") from None
 
     def columns3(self, names) -> np.ndarray:
-        return np.column_stack([self.column(n) for n in names])
+        """Several columns as one (n, k) array (one gather; column_stack is 3x slower)."""
+        for n in names:
+            if n not in self.columns:
+                self.column(n)  # raises with the column list
+        idx = [self.columns.index(n) for n in names]
+        k = idx[0]
+        if idx == list(range(k, k + len(idx))):
+            return np.ascontiguousarray(self.data[:, k:k + len(idx)])
+        return self.data[:, idx]
 
 
 # ---------------------------------------------------------------- readers

@@ -77,8 +77,10 @@ class ParticleState:
             shape = (n,) if width == 1 else (n, width)
             if arr.shape != shape:
                 raise ValueError(f"ParticleState.{name} has shape {arr.shape}, expected {shape}")
-        if n and len(np.unique(self.id)) != n:
-            raise DumpError(f"duplicate atom ids in frame at step {self.timestep}")
+        ids = np.sort(self.id)  # not np.unique: numpy 2's hash-based unique is ~50x slower here
+        if n and np.any(ids[1:] == ids[:-1]):
+            dup = np.unique(ids[1:][ids[1:] == ids[:-1]])[:5]
+            raise DumpError(f"duplicate atom ids {dup.tolist()} in frame at step {self.timestep}")
 
     def __len__(self) -> int:
         return len(self.id)
