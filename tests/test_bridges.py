@@ -171,3 +171,16 @@ def test_model_rejects_out_of_range():
     with pytest.raises(ConfigError, match=r"max_sep_ratio=0.9 is out of range"):
         BridgeModel(max_sep_ratio=0.9)
     assert BridgeModel(contact_angle=20).theta == pytest.approx(0.5 * math.radians(20) ** 2)
+
+
+def test_known_gap_overrides_rounded_positions():
+    """A pair 0.1 nm apart whose printed positions say 10 nm of overlap: with LIGGGHTS's gap
+    (-delta) the separated capillary branch is used, 1.5x the touching one here."""
+    exact = two_particle_state(1e-10, (0.12, 0.0), radius=(1e-3, 5e-4))
+    rounded = two_particle_state(-1e-8, (0.12, 0.0), radius=(1e-3, 5e-4))
+    i, j = np.array([0]), np.array([1])
+    want = pair_forces(exact, i, j, BridgeModel())["f_bridge"]
+    got = pair_forces(rounded, i, j, BridgeModel(), gap=np.array([1e-10]))["f_bridge"]
+    np.testing.assert_allclose(got, want, rtol=1e-9)
+    touching = pair_forces(rounded, i, j, BridgeModel())["f_bridge"]
+    assert want / touching > 1.4

@@ -13,6 +13,7 @@ force is the total (contact + bridge) only.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass, fields
 
@@ -23,6 +24,8 @@ from .. import physics
 from ..dump import Frame
 from ..errors import ConfigError, DumpError
 from ..state import ParticleState
+
+log = logging.getLogger(__name__)
 
 #: Pairs handled per call of the force kernel, to bound temporary memory (~0.4 GB at this size).
 CHUNK = 400_000
@@ -138,8 +141,13 @@ def _tree_coordinates(state: ParticleState, reach: float):
     size = np.where(box.periodic_mask, box.length, 2.0 * (x.max(axis=0, initial=0.0) + 2.0 * reach) + 1.0)
     x = np.where(x >= size, 0.0, x)  # mod can round up to exactly the period
     periodic = box.periodic_mask
-    if np.any(periodic) and np.any(reach >= 0.5 * box.length[periodic]):
-        raise ConfigError("a periodic box is shorter than two bridge lengths; cannot find pairs by KD-tree")
+    if np.any(reach >= box.length[periodic]):
+        raise ConfigError(f"a periodic box side ({box.length[periodic].min():g} m) is shorter than the largest "
+                          f"bridge reach ({reach:g} m); use the pair dump (--pairs)")
+    if np.any(reach >= 0.5 * box.length[periodic]):
+        # a pair may then bridge two images of each other; the edge is the nearest image
+        log.warning("periodic box side %g m < 2 x bridge reach %g m: only the nearest image of a pair is used",
+                    box.length[periodic].min(), reach)
     return x, size
 
 
