@@ -138,11 +138,45 @@ def _load_average() -> str:
 
 
 # ---------------------------------------------------------------- the benchmark
-def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, workdir=None, out=None) -> str:
-    """Run every stage once and return (and optionally write) a markdown or CSV table."""
-    from ..network.bridges import BridgeModel, network_from_state, pairs_from_state
-    from ..network.pipeline import find_granules, load_frame, write_granules
-    from ..network.granules import component_granules
+def _analyse_once(atoms, pairs, model, seed, work) -> tuple[list, dict]:
+    """One pass of every stage, timed; returns the stage rows and what the table reports."""
+    from ..gsd import granule_table, seed_mask
+    from ..network.bridges import bridge_network, pairs_from_dump, pairs_from_state
+    from ..network.granules import detect
+    from ..network.pipeline import GranuleResult, fine_diameter_mm, load_frame, write_granules
+
+    timer = StageTimer()
+    with timer.stage("read atom dump" + (" + pair dump" if pairs else "")):
+        state, pair_frame = load_frame(atoms, pairs, 0, DEFAULT_PAIR_KEYWORDS)
+    with timer.stage("candidate pairs (" + ("pair-dump ids" if pairs else "KD-tree per size class") + ")"):
+        i, j, gap = pairs_from_dump(pair_frame, state) if pairs else (*pairs_from_state(state, model), None)
+    del pair_frame
+    with timer.stage("bridge test + forces"):
+        net = bridge_network(state, i, j, model, gap)
+    del i, j, gap
+    with timer.stage("component granules (zeta 0.6)"):
+        comp = detect(net, "component", zeta=0.6, mass=state.mass)
+    with timer.stage("Leiden granules (modularity, gamma 1, 2 it., Morton order)"):
+        leiden = detect(net, "leiden", resolution=1.0, seed=seed, positions=state.x, mass=state.mass)
+    with timer.stage("granule tables + GSDs (both methods)"):
+        seeds, d_f = seed_mask(state), fine_diameter_mm(state)
+        results = {p.method: GranuleResult(state, net, p, granule_table(state, p.labels, seeds), d_f)
+                   for p in (comp, leiden)}
+        for r in results.values():
+            r.gsd(), r.sieve_gsd()
+    with timer.stage("write labels/granules/gsd CSV + JSON"):
+        for name, res in results.items():
+            write_granules(res, work / name, {"atoms": atoms}, {"method": name})
+    facts = {"n": len(state), "n_edges": len(net), "component": comp.n_granules, "leiden": leiden.n_granules,
+             "modularity": leiden.info["modularity"]}
+    return timer.rows, facts
+
+
+def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, workdir=None, out=None,
+                  repeat: int = 1) -> str:
+    """Time every stage (minimum over ``repeat`` passes, peak memory the maximum) and return
+    (and optionally write) a markdown or CSV table."""
+    from ..network.bridges import BridgeModel, pairs_from_state
 
     own_dir = workdir is None
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-")) if own_dir else Path(workdir)
@@ -162,36 +196,32 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
             write_pair_dump(pairs, box, table, i, j)
             del st, i, j
         del table
-        load_before = _load_average()
+        import igraph  # noqa: F401  (imports, ~0.5 s, are not timed)
 
-        timer = StageTimer()
-        with timer.stage("read atom dump" + (" + pair dump" if pairs else "")):
-            state, pair_frame = load_frame(atoms, pairs, 0, DEFAULT_PAIR_KEYWORDS)
-        with timer.stage("bridge network (" + ("pair ids" if pairs else "KD-tree per size") + " + forces)"):
-            net = network_from_state(state, model, pair_frame)
-        del pair_frame
-        with timer.stage("component granules (zeta 0.6) + table"):
-            comp = find_granules(state, net, "component", zeta=0.6)
-        with timer.stage("Leiden granules (modularity, gamma 1, 2 it.) + table"):
-            leiden = find_granules(state, net, "leiden", resolution=1.0, seed=seed)
-        with timer.stage("write labels/granules/gsd CSV + JSON"):
-            for name, res in (("component", comp), ("leiden", leiden)):
-                write_granules(res, work / name, {"atoms": atoms}, {"method": name})
-        text = _format(n_particles, len(state), len(net), timer.rows, comp, leiden, load_before, out)
+        load_before = _load_average()
+        passes = []
+        for _ in range(max(1, repeat)):
+            rows, facts = _analyse_once(atoms, pairs, model, seed, work)
+            passes.append(rows)
+            gc.collect()
+        rows = [(name, min(p[k][1] for p in passes), max(p[k][2] for p in passes))
+                for k, (name, _, _) in enumerate(passes[0])]
+        text = _format(n_particles, facts, rows, len(passes), load_before, out)
     finally:
         if own_dir:
             shutil.rmtree(work, ignore_errors=True)
     return text
 
 
-def _format(requested, n, n_edges, rows, comp, leiden, load_before, out) -> str:
+def _format(requested, facts, rows, n_passes, load_before, out) -> str:
     total = sum(r[1] for r in rows)
     peak = max(r[2] for r in rows)
-    lines = [f"# granuflow bench network: {n} particles ({requested} requested), {n_edges} bridges",
+    lines = [f"# granuflow bench network: {facts['n']} particles ({requested} requested), {facts['n_edges']} bridges",
              "",
-             f"load average before: {load_before}; after: {_load_average()} (2 cores shared)",
-             f"component: {comp.partition.n_granules} granules; Leiden: {leiden.partition.n_granules} granules, "
-             f"Q = {leiden.partition.info['modularity']:.4f}",
+             f"minimum time over {n_passes} pass(es); load average before: {load_before}, after: "
+             f"{_load_average()} (2 cores shared)",
+             f"component: {facts['component']} granules; Leiden: {facts['leiden']} granules, "
+             f"Q = {facts['modularity']:.4f}",
              "",
              "| stage | time [s] | peak RSS [MB] |", "|---|---:|---:|"]
     lines += [f"| {name} | {t:.2f} | {m:.0f} |" for name, t, m in rows]

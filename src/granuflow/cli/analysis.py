@@ -160,13 +160,14 @@ def bench():
 @click.option("--particles", type=int, default=100_000, help="Particles in the synthetic bidisperse packing.")
 @click.option("--seed", type=int, default=0, help="Seed of the packing and of Leiden.")
 @click.option("--with-pairs/--no-pairs", default=False, help="Also write and parse a 33-column pair dump.")
+@click.option("--repeat", type=int, default=1, help="Passes over the same dumps; the table gives each stage's minimum.")
 @click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), default=None,
               help="Where the synthetic dumps go (default: a temporary directory, removed after).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the result table here (.md or .csv); always printed.")
-def bench_network(particles, seed, with_pairs, workdir, out):
+def bench_network(particles, seed, with_pairs, repeat, workdir, out):
     """Whole network analysis on a synthetic dense bidisperse packing: time [s] and peak RSS [MB] per stage."""
     from ..bench.network import run_benchmark
 
-    table = run_benchmark(particles, seed=seed, with_pairs=with_pairs, workdir=workdir, out=out)
+    table = run_benchmark(particles, seed=seed, with_pairs=with_pairs, workdir=workdir, out=out, repeat=repeat)
     click.echo(table)
