@@ -70,7 +70,8 @@ def test_liggghts_reads_ours_and_restores_liquid_exactly(tmp_path):
         "pair_style gran model hertz tangential history cohesion washino/capillary/viscous rolling_friction cdt",
         "pair_coeff * *", "timestep 1e-6", "run 0",
         "variable q atomfile s.q", "set group all property/atom surfaceLiquidContent v_q",
-        "variable dq atom abs(f_surfaceLiquidContent-v_q)", "compute dqmax all reduce max v_dq", "thermo_style custom step c_dqmax",
+        "variable dq atom abs(f_surfaceLiquidContent-v_q)", "compute dqmax all reduce max v_dq",
+        "thermo_style custom step c_dqmax",
         "variable dqm equal c_dqmax", "run 0", 'print "DQMAX ${dqm}"', "write_data back.data",
     ])
     (tmp_path / "in.rt").write_text(deck + "\n")

@@ -13,6 +13,7 @@ import pytest
 
 from granuflow import config, sieving
 from granuflow.cli import main
+from granuflow.dump import read_state
 from granuflow.datafile import GranularData, write_atomfile, write_data
 from granuflow.engine import launch
 from granuflow.engine.runner import run
@@ -57,8 +58,9 @@ def level(result, aperture_mm):
     return int(np.flatnonzero(np.isclose(result.aperture_mm, aperture_mm))[0])
 
 
-def test_small_spheres_pass_and_large_ones_stay(tmp_path, smoke_raw):
-    study = study_with(smoke_raw, apertures=[2e-3], random_offset=False, min_time=0.7, time_limit=0.8)
+@pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
+def test_small_spheres_pass_and_large_ones_stay(tmp_path, smoke_raw, mode):
+    study = study_with(smoke_raw, apertures=[2e-3], random_offset=False, min_time=0.7, time_limit=0.8, shaking=mode)
     xs = [[-0.008, 0.0, 0.0025], [-0.004, 0.001, 0.001], [0.0, 0.0, 0.0025], [0.004, 0.0, 0.004],
           [0.008, 0.0, 0.0025]]
     d = [1.0e-3, 3e-3, 1.0e-3, 2.6e-3, 1.0e-3]  # 3 smaller than 2 mm, 2 larger
@@ -80,10 +82,11 @@ def test_rigid_clump_larger_than_the_aperture_is_retained(tmp_path, smoke_raw):
     assert r.n_particles[level(r, 0.0)] == copies  # the loose sphere passed
 
 
-def test_mass_is_conserved_with_violent_shaking(tmp_path, smoke_raw):
+@pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
+def test_mass_is_conserved_with_violent_shaking(tmp_path, smoke_raw, mode):
     # Fr_s = 6: particles jump; nothing may leave through the lid or the periodic faces
     study = study_with(smoke_raw, apertures=[4e-3, 2e-3], froude=6.0, amplitude=2e-3, level_margin=6e-3,
-                       min_time=0.2, time_limit=0.25)
+                       min_time=0.2, time_limit=0.25, shaking=mode)
     rng = np.random.default_rng(5)
     n = 30
     d = rng.choice([1e-3, 2e-3, 3e-3, 5e-3], n)
@@ -96,6 +99,12 @@ def test_mass_is_conserved_with_violent_shaking(tmp_path, smoke_raw):
     assert r.total == pytest.approx(info["total_mass"], rel=1e-5)
     log = (tmp_path / "sieve/log.liggghts").read_text()
     assert "Lost atoms" not in log
+    # and the plates stayed whole (also where they cross the periodic faces while moving):
+    # nothing wider than an aperture is below that plate
+    final = read_state(tmp_path / "sieve/post/final.atoms")
+    for plate in info["plates"][:-1]:
+        below = final.x[:, 2] < plate["z"]
+        assert below.any() and (2 * final.radius[below]).max() <= plate["aperture"] * (1 + 1e-6)
 
 
 def deck_numbers(deck: str) -> dict:
@@ -165,6 +174,9 @@ def test_gsd_from_levels():
     g = r.gsd()
     assert list(g.size_mm) == [0.0, 1.0, 2.0, 4.0, 8.0]  # top retained mass -> next (skipped) size
     assert np.allclose(g.cum_mass_fraction, [0.0, 0.4, 0.7, 0.9, 1.0])
+    r.aperture_mm = np.array([2 * math.sqrt(2), math.sqrt(2), 1.0, 0.0])  # exact sqrt(2) series
+    assert list(r.gsd().size_mm) == [0.0, 1.0, 1.41, 2.83, 8.0]  # written as the design's labels
+    r.aperture_mm = np.array([4.0, 2.0, 1.0, 0.0])
     r.mass = np.array([0.0, 2.0, 3.0, 5.0])  # nothing on the top sieve: ends there
     assert list(r.gsd().size_mm) == [0.0, 1.0, 2.0, 4.0]
     assert r.gsd().cum_mass_fraction[-1] == 1.0

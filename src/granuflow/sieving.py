@@ -7,7 +7,10 @@ classified into the same intervals here, so the table does not depend on log par
 GSD (sieve method): F(a) = mass that passed aperture a (everything on finer levels and
 the pan) / total; F(0) = 0. If the top plate retained mass, a last point at the next
 size up (the smallest skipped aperture, else the top aperture x sqrt 2: an open bin)
-makes the table end at 1, as the gsd.csv contract requires.
+makes the table end at 1, as the gsd.csv contract requires. Sizes within 0.5 % of an
+entry of gsd.SIEVE_SERIES_MM are written as that entry (1.414... mm -> 1.41), so that the
+step functions of the network methods and of sieving jump at the same sizes and KS/W1
+compare distributions, not rounding.
 """
 
 from __future__ import annotations
@@ -61,13 +64,24 @@ class SieveResult:
             cum.append(1.0)
         cum = np.minimum(np.maximum.accumulate(np.array(cum)), 1.0)
         cum[-1] = 1.0 if cum[-1] > 1.0 - 1e-12 else cum[-1]
-        return gsdmod.GSD(np.array(sizes), cum)
+        return gsdmod.GSD(series_size(np.array(sizes)), cum)
 
     def level_rows(self) -> list[dict]:
         return [{"aperture_mm": a, "z_plate": z, "mass": m, "mass_fraction": m / self.total,
                  "n_particles": int(n), "n_fines": int(f), "n_seeds": int(s)}
                 for a, z, m, n, f, s in zip(self.aperture_mm, self.z_plate, self.mass, self.n_particles,
                                             self.n_fines, self.n_seeds)]
+
+
+def series_size(size_mm: np.ndarray, rtol: float = 5e-3) -> np.ndarray:
+    """Snap sizes to the design's sieve series labels (gsd.SIEVE_SERIES_MM) when within rtol."""
+    series = np.asarray(gsdmod.SIEVE_SERIES_MM, float)
+    out = np.asarray(size_mm, float).copy()
+    for k, v in enumerate(out):
+        near = np.flatnonzero(np.isclose(series, v, rtol=rtol, atol=0.0))
+        if len(near):
+            out[k] = series[near[0]]
+    return out
 
 
 def end_of_run(log: Path) -> tuple[str, float]:

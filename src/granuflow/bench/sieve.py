@@ -1,12 +1,13 @@
 """Shaking-mode benchmark: moving meshes vs static stack + inertial force, on one granulated state.
 
-For each mode and each of two seeds (the seed moves the bed to a different x,y offset in
-the periodic cell, i.e. where it lands on the wires), render + run the sieve scene and
-take its wall time and GSD. Then:
+For each mode and each seed (at least two; the seed moves the bed to a different x,y
+offset in the periodic cell, i.e. where it lands on the wires), render + run the sieve
+scene and take its wall time and GSD. Then:
 - mode difference: KS and W1 (log size) between the two modes' GSDs at the same seed;
-- scatter: KS and W1 between the two seeds within one mode.
-The fast mode may be the default only if every mode difference is within the larger
-seed scatter of the same metric. Runs are sequential; the timing is only meaningful when
+- scatter: KS and W1 between every pair of seeds within one mode.
+The fast mode may be the default only if, for both metrics, the mean mode difference is
+within the mean seed scatter (the modes then differ no more than two runs of one mode).
+Runs are sequential; the timing is only meaningful when
 nothing else runs on the machine (the table records the load average beside it).
 """
 
@@ -15,12 +16,15 @@ from __future__ import annotations
 import copy
 import json
 import os
-import time
 from pathlib import Path
+
+import numpy
 
 from .. import config, sieving
 from ..engine.runner import run
+from ..errors import ConfigError
 from ..gsd import distances
+from ..scenes.deck import COMPLETE
 from ..scenes.render import Point, render
 
 MODES = ("inertial_force", "moving_mesh")
@@ -28,6 +32,8 @@ MODES = ("inertial_force", "moving_mesh")
 
 def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float, liquid: float,
                   seeds=(1, 2), time_limit: float | None = None, np: int | None = None) -> dict:
+    if len(seeds) < 2 or len(set(seeds)) != len(seeds):
+        raise ConfigError(f"bench sieve needs at least two distinct seeds for the scatter, got {list(seeds)}")
     study = config.load(config_path)
     workdir = Path(workdir)
     runs = {}
@@ -42,32 +48,56 @@ def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float
             out = workdir / f"{mode}.seed{seed}"
             render(s, "sieve", Point(fill, liquid), out, source=source)
             load = os.getloadavg()[0]
-            t0 = time.monotonic()
             record = run(out, np=np, force=True)
-            wall = time.monotonic() - t0
-            result = sieving.analyse(out)
-            runs[(mode, seed)] = {"wall_s": wall, "engine_s": record["wall_seconds"], "load_before": load,
-                                  "end": result.end_reason, "t_end": result.end_time, "gsd": result.gsd(),
-                                  "steps": record.get("steps"), "dir": str(out)}
+            runs[(mode, seed)] = _entry(out, record, load)
+    return summarize(runs, seeds)
+
+
+def _entry(out: Path, record: dict, load: float | None = None) -> dict:
+    result = sieving.analyse(out)
+    return {"engine_s": record["wall_seconds"], "load_before": load, "end": result.end_reason,
+            "t_end": result.end_time, "gsd": result.gsd(), "steps": record.get("steps"), "dir": str(out)}
+
+
+def collect(workdir: Path, seeds) -> dict:
+    """Summarize finished benchmark runs in workdir (e.g. after an interrupted report)."""
+    runs = {}
+    for mode in MODES:
+        for seed in seeds:
+            out = Path(workdir) / f"{mode}.seed{seed}"
+            runs[(mode, seed)] = _entry(out, json.loads((out / COMPLETE).read_text()))
+    return summarize(runs, seeds)
+
+
+def summarize(runs: dict, seeds) -> dict:
     diffs = {f"modes@seed{s}": distances(runs[(MODES[0], s)]["gsd"], runs[(MODES[1], s)]["gsd"]) for s in seeds}
-    scatter = {f"seeds@{m}": distances(runs[(m, seeds[0])]["gsd"], runs[(m, seeds[1])]["gsd"]) for m in MODES}
-    within = all(d[k] <= max(sc[k] for sc in scatter.values()) + 1e-12 for d in diffs.values() for k in ("ks", "w1_log"))
+    scatter = {f"seeds{a},{b}@{m}": distances(runs[(m, a)]["gsd"], runs[(m, b)]["gsd"])
+               for m in MODES for i, a in enumerate(seeds) for b in seeds[i + 1:]}
+    mean = lambda table, k: float(numpy.mean([d[k] for d in table.values()]))  # noqa: E731
+    summary = {k: {"mode_difference_mean": mean(diffs, k), "seed_scatter_mean": mean(scatter, k)}
+               for k in ("ks", "w1_log")}
+    within = all(v["mode_difference_mean"] <= v["seed_scatter_mean"] for v in summary.values())
     speedup = (sum(runs[(MODES[1], s)]["engine_s"] for s in seeds)
                / sum(runs[(MODES[0], s)]["engine_s"] for s in seeds))
-    return {"runs": runs, "mode_difference": diffs, "seed_scatter": scatter, "speedup": speedup,
-            "fast_mode_within_scatter": within,
-            "default": MODES[0] if within else MODES[1]}
+    return {"runs": runs, "mode_difference": diffs, "seed_scatter": scatter, "summary": summary,
+            "speedup": speedup, "fast_mode_within_scatter": within, "default": MODES[0] if within else MODES[1]}
 
 
 def table_markdown(res: dict) -> str:
     lines = ["| mode | seed | engine wall [s] | steps | ended by | t_end [s] | load avg before |",
              "|---|---|---|---|---|---|---|"]
     for (mode, seed), r in res["runs"].items():
+        load = f"{r['load_before']:.2f}" if r["load_before"] is not None else "-"
         lines.append(f"| {mode} | {seed} | {r['engine_s']:.1f} | {r['steps']} | {r['end']} | {r['t_end']:.3g} | "
-                     f"{r['load_before']:.2f} |")
+                     f"{load} |")
     lines += ["", "| comparison | KS | W1 (ln size) |", "|---|---|---|"]
     for name, d in {**res["mode_difference"], **res["seed_scatter"]}.items():
         lines.append(f"| {name} | {d['ks']:.4f} | {d['w1_log']:.4f} |")
+    sm = res["summary"]
+    lines.append(f"| mean mode difference | {sm['ks']['mode_difference_mean']:.4f} | "
+                 f"{sm['w1_log']['mode_difference_mean']:.4f} |")
+    lines.append(f"| mean seed scatter | {sm['ks']['seed_scatter_mean']:.4f} | "
+                 f"{sm['w1_log']['seed_scatter_mean']:.4f} |")
     lines += ["", f"moving_mesh / inertial_force engine time: {res['speedup']:.2f}x; "
               f"mode difference within seed scatter: {res['fast_mode_within_scatter']} -> default `{res['default']}`"]
     return "\n".join(lines) + "\n"

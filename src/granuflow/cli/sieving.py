@@ -49,14 +49,15 @@ def _bench_group():
 @click.option("--fill", type=float, required=True, help="Fill level of that run (fraction).")
 @click.option("--liquid", type=float, required=True, help="Liquid content of that run (fraction).")
 @click.option("--workdir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Where the four sieve runs (2 modes x 2 seeds) go.")
-@click.option("--seeds", default="1,2", help="Two seeds (bed offsets in the cell) for the run-to-run scatter.")
+              help="Where the sieve runs (2 modes x seeds) go.")
+@click.option("--seeds", default="1,2",
+              help="Comma-separated seeds (>= 2; bed offsets in the cell) for the run-to-run scatter.")
 @click.option("--time-limit", type=float, default=None, help="Override sieve.time_limit [s].")
 @click.option("--np", "np", type=int, default=None, help="MPI ranks (default: engine.np of the config).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="Markdown table to write (numbers also as JSON beside it).")
 def bench_sieve(config, source, fill, liquid, workdir, seeds, time_limit, np, out):
-    """Shaking modes: run time, GSD difference (KS, W1) and seed scatter; which mode may be the default."""
+    """Shaking modes: run time, GSD difference (KS, W1) vs seed scatter, and which mode may be the default."""
     from ..bench.sieve import run_benchmark, table_markdown, write
 
     res = run_benchmark(config, source, workdir, fill=fill, liquid=liquid,

@@ -110,7 +110,8 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         "chunk": chunk, "max_steps": max_steps, "min_steps": round(cfg["min_time"] / dt),
         "steady_mass": common.fmt(cfg["steady_mass_fraction"] * total_mass),
         "steady_checks": cfg["steady_checks"], "dump_every": cfg["dump_interval"],
-        "rigid_clumps": [[int(i) + c * int(data.ids.max()) for i in ids] for c in range(copies) for ids in rigid_clumps],
+        "rigid_clumps": [[int(i) + c * int(data.ids.max()) for i in ids]
+                         for c in range(copies) for ids in rigid_clumps],
     }
     info = {
         "apertures_kept_mm": [a * 1e3 for a in kept],
