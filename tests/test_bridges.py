@@ -8,7 +8,7 @@ import pytest
 from granuflow.dump import open_dump, read_state
 from granuflow.engine.launch import find_engine, run_blocking
 from granuflow.errors import ConfigError, EngineError
-from granuflow.network.bridges import (BridgeModel, bridge_network, network_from_state, pair_forces,
+from granuflow.network.bridges import (BridgeModel, network_from_state, pair_forces,
                                        pairs_from_dump, pairs_from_state)
 from granuflow.state import Box, ParticleState
 

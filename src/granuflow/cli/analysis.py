@@ -125,7 +125,8 @@ def _load_gsd(path: Path, method: str | None, param: str | None):
     if len(groups) != 1:
         raise GranuflowError(f"{path}: holds {len(groups)} GSDs {groups}; choose one with --method/--param")
     order = [k for k in range(len(t["method"])) if sel[k]]
-    return f"{groups[0][0]} {groups[0][1]}", GSD(t["size_mm"][order], t["cum_mass_fraction"][order]), t["s_over_df"][order]
+    gsd = GSD(t["size_mm"][order], t["cum_mass_fraction"][order])
+    return f"{groups[0][0]} {groups[0][1]}", gsd, t["s_over_df"][order]
 
 
 @cli.command()

@@ -35,7 +35,8 @@ def write_edges(net: BridgeNetwork, path: str | Path, inputs: dict, model: Bridg
     write_json(Path(f"{path}.json"), provenance(
         inputs, {"bridge_model": model.as_dict(), "pair_source": source},
         n_particles=net.n_particles, n_edges=len(net),
-        f_bridge_N={"min": float(net.f_bridge.min(initial=0)), "median": float(np.median(net.f_bridge)) if len(net) else 0.0,
+        f_bridge_N={"min": float(net.f_bridge.min(initial=0)),
+                    "median": float(np.median(net.f_bridge)) if len(net) else 0.0,
                     "max": float(net.f_bridge.max(initial=0))}))
     return path
 
