@@ -16,6 +16,7 @@ include: "workflow/rules/fill.smk"
 include: "workflow/rules/granulate.smk"
 include: "workflow/rules/granules.smk"
 include: "workflow/rules/sieve.smk"
+include: "workflow/rules/report.smk"
 
 
 rule all:
@@ -23,3 +24,4 @@ rule all:
         granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json", fill=FILLS, liquid=LIQUIDS),
         network=network_gsds(),
         sieve=expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS),
+        report=f"{RESULTS}/report/summary.csv",

@@ -23,9 +23,15 @@ PAIR_COLUMNS = 33
 ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz f_surfaceLiquidContent[0]"
 
 
+def atom_format() -> str:
+    """Atom dump format: 15 digits, so that gaps of near-contact pairs (1e-9 m) survive the round trip
+    (LIGGGHTS's default %g puts some of them on the wrong side of contact, where the bridge force jumps)."""
+    return " ".join(["%d", "%d"] + ["%.15g"] * (len(ATOM_COLUMNS.split()) - 2))
+
+
 def pair_format() -> str:
     """dump_modify format for the pair dump: ids as integers (%.0f; %d prints garbage on doubles)."""
-    cols = ["%.10g"] * PAIR_COLUMNS
+    cols = ["%.12g"] * PAIR_COLUMNS
     cols[12:14] = ["%.0f", "%.0f"]  # id_i id_j; column 15 is the periodic flag
     cols[14] = "%.0f"
     return " ".join(cols)
@@ -62,6 +68,7 @@ def prepare(study: Study, point, source: Path | None, deck) -> dict:
         "pair_columns": PAIR_COLUMNS,
         "pair_format": pair_format(),
         "atom_columns": ATOM_COLUMNS,
+        "atom_format": atom_format(),
     }
     outputs = ["post/start.atoms", "post/start.pairs", "post/final.atoms", "post/final.pairs", "post/final.data"]
     return {

@@ -1,0 +1,22 @@
+"""CLI verb `report`: the method comparison across a finished sweep."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from . import cli
+
+
+@cli.command()
+@click.argument("results", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Directory for summary.csv and the figures.")
+def report(results: Path, out: Path) -> None:
+    """Summarise every gsd.csv under RESULTS: d10/d50/d90 and KS/W1 against sieving, plus GSD figures
+    per sweep point (all methods), per method (effect of f and of L) and granulated vs control."""
+    from ..comparison import report as make_report
+
+    table, figs = make_report(results, out)
+    click.echo(f"{table} and {len(figs)} figures in {out}")
