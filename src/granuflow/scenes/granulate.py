@@ -87,7 +87,10 @@ def prepare(study: Study, point, source: Path | None, deck) -> dict:
 
 
 def finalize(run_dir: Path, manifest: dict) -> None:
-    """Per-atom liquid as a LAMMPS atomfile (`variable q atomfile`), from the final atom dump."""
-    from ..datafile_liquid import atomfile_from_dump
+    """Per-atom liquid as a LAMMPS atomfile (`variable q atomfile`): write_data drops it."""
+    from ..datafile import write_atomfile
+    from ..dump import read_state
 
-    atomfile_from_dump(run_dir / "post" / "final.atoms", run_dir / "post" / "final.liquid")
+    final = read_state(run_dir / "post" / "final.atoms")
+    write_atomfile(run_dir / "post" / "final.liquid", final.id, final.liquid,
+                   comment="per-atom surfaceLiquidContent (volume fraction), from final.atoms")
