@@ -61,6 +61,7 @@ def test_meshes_have_the_designed_open_area_and_no_slivers(study_stack):
         assert np.all(mesh.points[:, 2] == p.z)
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # meshio probes for binary STL
 def test_stl_round_trip(tmp_path, study_stack):
     lx, ly, plates = study_stack
     mesh = geom.plate_mesh(plates[0], lx, ly)

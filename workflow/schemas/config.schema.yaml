@@ -215,10 +215,12 @@ properties:
       amplitude: {description: "Shaking amplitude A along each of x, y, z; the frequency follows from froude.", type: number, exclusiveMinimum: 0, maximum: 0.02, default: 1.0e-3, unit: m}
       shaking:
         description: >
-          `inertial_force`: static stack, the frame's inertial force on the particles (exact
-          for a rigid translating stack, fast); `moving_mesh`: every plate wiggles (reference).
-        enum: [inertial_force, moving_mesh]
-        default: inertial_force
+          `moving_mesh`: every plate wiggles (reference); `inertial_force`: static stack, the
+          frame's inertial force on the particles (exact for a rigid translating stack, 1.5-1.8x
+          faster here). The default is the reference because the benchmark's mean KS between
+          modes (0.123) exceeded the mean seed-to-seed KS (0.109); see docs/sieving.md.
+        enum: [moving_mesh, inertial_force]
+        default: moving_mesh
         unit: "-"
       skip_unreachable:
         description: Leave out the sieves above the largest bridge-bound cluster's passing size (one guard sieve above it is kept).
