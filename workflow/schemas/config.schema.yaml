@@ -134,6 +134,13 @@ properties:
         maximum: 0.5
         default: 0.3
         unit: "-"
+      max_hertz_fraction:
+        description: LIGGGHTS stops the run when the timestep exceeds this fraction of the Hertz contact time at the speeds it sees (fix check/timestep/gran).
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.5
+        default: 0.1
+        unit: "-"
       skin: {description: Neighbour-list skin (0.25 mm measured fastest)., type: number, exclusiveMinimum: 0, maximum: 0.01, default: 2.5e-4, unit: m}
       thermo_interval: {description: Steps between log lines (progress and stability checks)., type: integer, minimum: 10, maximum: 10000000, default: 1000, unit: steps}
       restart_interval: {description: Steps between restart files (resume after a kill)., type: integer, minimum: 100, maximum: 100000000, default: 100000, unit: steps}

@@ -59,3 +59,29 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
     end = record.get("markers", {}).get("end", {})
     why = f", ended by {end['reason']}" if end.get("reason") else ""
     click.echo(f"{record['scene']} complete: {record.get('steps')} steps in {record['wall_seconds']} s{why}")
+
+
+def _bench_group():
+    from .analysis import bench  # the `bench` group lives with the other benchmarks
+
+    return bench
+
+
+@_bench_group().command("timestep")
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option("--fill", "fill", type=float, required=True, help="Fill level f of the bed to granulate.")
+@click.option("--liquid", type=float, required=True, help="Liquid content L on the seeds.")
+@click.option("--fractions", default="0.05,0.1,0.16,0.3,0.5,0.65", show_default=True,
+              help="Timesteps to try, as fractions of the fines' Rayleigh time (the smallest is the reference).")
+@click.option("--np", "np", type=int, default=1, help="MPI ranks per run.")
+@click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Where the decks and runs go.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the table here (.md or .csv).")
+def bench_timestep(config: Path, fill: float, liquid: float, fractions: str, np: int, workdir: Path,
+                   out: Path | None) -> None:
+    """Granulation run time against error over timesteps dt = k T_R, and where it becomes unstable."""
+    from ..bench.timestep import run_benchmark
+
+    ks = [float(k) for k in fractions.split(",") if k.strip()]
+    click.echo(run_benchmark(config, fill, liquid, ks, workdir, out, np=np), nl=False)

@@ -65,6 +65,8 @@ def simulation(study: Study) -> dict:
         "timestep": fmt(s["timestep"]),
         "skin": fmt(s["skin"]),
         "thermo_interval": s["thermo_interval"],
+        "max_rayleigh_fraction": fmt(s["max_rayleigh_fraction"]),
+        "max_hertz_fraction": fmt(s["max_hertz_fraction"]),
         "restart_interval": s["restart_interval"],
     }
 
