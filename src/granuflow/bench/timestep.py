@@ -99,8 +99,8 @@ def _table(study, fill, liquid, rows, out) -> str:
                  fmt(m.get("ks"), "{:.3f}"), fmt(m.get("w1_log"), "{:.3f}"), fmt(m.get("bridges_rel"), "{:+.1%}")]
         lines.append("| " + " | ".join(cells) + " |")
         for key, val in zip(csv_cols, (k, dt, ranks, m["status"], m.get("wall_s"), m.get("bridges"), m.get("d50_mm"),
-                                       m.get("ks"), m.get("w1_log"), m.get("bridges_rel"), m.get("why", ""))):
-            csv_cols[key].append("" if val is None else val)
+                                       m.get("ks"), m.get("w1_log"), m.get("bridges_rel"), m.get("why", "-"))):
+            csv_cols[key].append(np.nan if val is None else val)
     text = "\n".join(lines) + "\n"
     if out:
         out = Path(out)
