@@ -16,6 +16,7 @@ from granuflow.cli import main
 from granuflow.dump import read_state
 from granuflow.datafile import GranularData, write_atomfile, write_data
 from granuflow.engine import launch
+from granuflow.errors import DeckError
 from granuflow.engine.runner import run
 from granuflow.scenes import sieve as scene
 from granuflow.scenes.deck import COMPLETE, DECK_FORMAT, DeckWriter
@@ -195,3 +196,31 @@ def test_smoke_granulate_state_end_to_end(tmp_path, smoke_study, granulate_run):
     assert main(["sieve", str(out), "--out", str(tmp_path / "g.csv")]) == 0
     assert (tmp_path / "g.csv").read_text() == (out / "post/gsd.csv").read_text()
     assert (tmp_path / "levels.csv").exists() and (tmp_path / "gsd.png").stat().st_size > 0
+
+
+def test_inertial_force_reproduces_the_moving_stack_relative_motion(tmp_path, smoke_raw):
+    """One 2 mm sphere bouncing on a 1 mm sieve: its motion relative to the plates is the same in
+    both modes until impacts amplify round-off (checked over 3 cycles, 0.06 s)."""
+    paths = {}
+    for mode in ("inertial_force", "moving_mesh"):
+        study = study_with(smoke_raw, apertures=[1e-3], random_offset=False, min_time=0.06, time_limit=0.06,
+                           shaking=mode, dump_interval=100)
+        sieve_run(tmp_path / mode, study, state([2e-3], [[0.0, 0.0, 0.0025]], types=[1]))
+        snaps = sorted((tmp_path / mode / "sieve/post").glob("snap.*.atoms"), key=lambda p: int(p.name.split(".")[1]))
+        paths[mode] = np.array([[int(p.name.split(".")[1]), *map(float, p.read_text().splitlines()[9].split()[3:6])]
+                                for p in snaps])
+    a, b = paths["inertial_force"], paths["moving_mesh"]
+    assert len(a) == len(b) == 61 and np.array_equal(a[:, 0], b[:, 0])
+    sh = scene.shaking(study["sieve"])
+    stack = sh["amplitude"] * np.sin(sh["omega"] * b[:, 0] * study["simulation"]["timestep"])
+    rel_moving = b[:, 1:] - stack[:, None]
+    rel_inertial = a[:, 1:] - a[0, 1:] + b[0, 1:]
+    assert np.ptp(rel_moving[:, 2]) > 5e-4  # it really bounced (~1 mm)
+    assert np.abs(rel_inertial - rel_moving).max() < 2e-6  # dumps print 6 digits: ~1e-7 m here
+
+
+def test_a_state_without_type_1_is_refused_before_liggghts(tmp_path, smoke_raw):
+    study = study_with(smoke_raw, apertures=[2e-3])
+    with pytest.raises(DeckError, match="no atom of type 1"):
+        scene.plan(study, state([2e-3], [[0.0, 0.0, 0.0025]], types=[2]), np.zeros(1), DeckWriter(tmp_path / "d"),
+                   period=T)

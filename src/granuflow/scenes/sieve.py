@@ -51,6 +51,8 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
     cfg = study["sieve"]
     if np.any(data.types == common.WALL):
         raise DeckError("the source state has atoms of the wall type 3; it must hold particles only (types 1, 2)")
+    if not np.any(data.types == common.FINES):
+        raise DeckError("the source state has no atom of type 1; LIGGGHTS's granular models need type 1 to exist")
     q = study["liquid"]
     bound = placement.cluster_passing_bound(
         data, liquid, period=period, theta=q["contact_angle"], max_sep_ratio=q["max_separation_ratio"],
