@@ -63,13 +63,13 @@ def start(deck: str | Path, cwd: str | Path, *, stdout=subprocess.DEVNULL, **kwa
     """Start LIGGGHTS in ``cwd`` in its own process group; the caller watches the log and waits."""
     argv = command(deck, **kwargs)
     return subprocess.Popen(argv, cwd=cwd, env=environment(), stdout=stdout, stderr=subprocess.STDOUT,
-                            text=True, start_new_session=True)
+                            text=True, errors="replace", start_new_session=True)
 
 
 def run_blocking(deck: str | Path, cwd: str | Path, **kwargs) -> subprocess.CompletedProcess:
     """Run LIGGGHTS to completion (for small scenes and tests); raise EngineError on failure."""
     argv = command(deck, **kwargs)
-    proc = subprocess.run(argv, cwd=cwd, env=environment(), capture_output=True, text=True)
+    proc = subprocess.run(argv, cwd=cwd, env=environment(), capture_output=True, text=True, errors="replace")
     if proc.returncode != 0:
         log = Path(cwd) / kwargs.get("log", "log.liggghts")
         raise EngineError(f"LIGGGHTS exited with {proc.returncode}: {first_error(log, proc.stdout)}")
