@@ -124,6 +124,48 @@ class Frame:
         return self.data[:, idx]
 
 
+# ---------------------------------------------------------------- the fast table parser
+#: Parse frame bodies with polars when it is installed (~3x numpy's fromstring on %g text,
+#: same values: both round correctly). Any frame it does not parse cleanly (ragged rows,
+#: runs of spaces, bad tokens, a wrong row count) goes to the numpy path, which also
+#: writes the error messages.
+FAST_PARSER = True
+#: Bodies shorter than this are not worth polars' start-up.
+FAST_PARSER_MIN_BYTES = 1 << 16
+
+
+def _fast_table(block, count: int, ncol: int) -> np.ndarray | None:
+    """(count, ncol) float table of a frame body, or None where the numpy path must decide."""
+    if count == 0 or ncol == 0 or len(block) < FAST_PARSER_MIN_BYTES:
+        return None
+    try:
+        import polars as pl
+    except ImportError:
+        return None
+    first = block[:block.find(b"\n")] if b"\n" in block[:1 << 20] else None
+    if not first:
+        return None
+    # LIGGGHTS ends every row with a space: one empty field more than the header names
+    trailing = first.endswith(b" ")
+    width = ncol + trailing
+    if len(first.split(b" ")) != width or block.count(b"\n") + (not block.endswith(b"\n")) != count:
+        return None
+    try:
+        df = pl.read_csv(block, has_header=False, separator=" ",
+                         schema={f"c{k}": pl.Float64 for k in range(width)})
+    except Exception:  # noqa: BLE001 - any failure is decided (and reported) by the numpy path
+        return None
+    if df.height != count:
+        return None
+    if trailing:
+        if df.get_column(f"c{ncol}").null_count() != count:
+            return None
+        df = df.drop(f"c{ncol}")
+    if any(n for n in df.null_count().row(0)):
+        return None
+    return df.to_numpy()
+
+
 # ---------------------------------------------------------------- readers
 class DumpReader:
     """Lazy multi-frame reader of one LIGGGHTS text dump; subclasses say how columns are named."""
@@ -234,6 +276,9 @@ class DumpReader:
         step, count, box, header_cols, data_start = self._header(k, start)
         block = self._buffer()[data_start:end]
         ncol = len(header_cols)
+        data = _fast_table(block, count, ncol) if FAST_PARSER else None
+        if data is not None:
+            return Frame(self.path, k, step, box, self.column_names(header_cols), data)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # numpy may only warn on a bad token; the count check catches it

@@ -51,27 +51,54 @@ def unwrap_periodic(x, labels, box, radius):
     """Positions unwrapped per granule along periodic axes (largest-gap cut) and the
     per-granule flag of wrapping round a whole period."""
     x = np.array(x, float, copy=True)
+    labels = np.asarray(labels)
     n_gran = int(labels.max(initial=-1)) + 1
     spans = np.zeros(n_gran, bool)
-    for axis in np.flatnonzero(box.periodic_mask):
+    axes = np.flatnonzero(box.periodic_mask)
+    if not len(axes) or not len(labels):
+        return x, spans
+    # singlets are only folded into the box; the cut search runs on granules of 2 or more
+    count = np.bincount(labels, minlength=n_gran)
+    multi = count[labels] > 1
+    rows = np.flatnonzero(multi)
+    single = np.flatnonzero(~multi)
+    lab = labels[rows]
+    by_label = np.argsort(lab, kind="stable")
+    ls = lab[by_label]
+    starts = _group_starts(ls) if len(ls) else np.zeros(0, np.int64)
+    sizes = np.diff(np.r_[starts, len(ls)])
+    group = np.repeat(np.arange(len(starts)), sizes)
+    last = np.r_[starts[1:], len(ls)] - 1
+    idx = np.arange(len(ls))
+    rmax_multi = np.maximum.reduceat(radius[rows][by_label], starts) if len(ls) else np.zeros(0)
+    for axis in axes:
         period = box.length[axis]
         c = box.lo[axis] + np.mod(x[:, axis] - box.lo[axis], period)
-        order = np.lexsort((c, labels))
-        cs, ls = c[order], labels[order]
-        starts = _group_starts(ls)
-        group = np.repeat(np.arange(len(starts)), np.diff(np.r_[starts, len(ls)]))
-        last = np.r_[starts[1:], len(ls)] - 1
-        gap = np.empty(len(cs))
-        gap[:-1] = cs[1:] - cs[:-1]
-        gap[last] = cs[starts] + period - cs[last]  # the wrap-around gap sits on each group's last element
-        biggest = np.maximum.reduceat(gap, starts)
-        idx = np.arange(len(cs))
-        cut = np.minimum.reduceat(np.where(gap == biggest[group], idx, len(cs)), starts)
-        shift = (idx <= cut[group]) & (cut[group] != last[group])
-        cs = cs + period * shift
-        x[order, axis] = cs
-        rmax = np.maximum.reduceat(radius[order], starts)
-        spans[ls[starts]] |= biggest < 2.2 * rmax
+        col = c.copy()
+        if len(single):
+            cs1 = c[single]
+            spans[labels[single]] |= (cs1 + period - cs1) < 2.2 * radius[single]
+        if len(rows):
+            # order by (granule, coordinate): the order among equal coordinates does not change
+            # any gap, so a quicksort on the coordinate then a stable sort on the label will do
+            cr = c[rows]
+            # one quicksort on granule * 2 + coordinate fraction; where rounding could not tell two
+            # coordinates of a granule apart, the exact two-pass sort takes over
+            order = np.argsort(lab * 2.0 + (cr - box.lo[axis]) / period)
+            cs = cr[order]
+            if not np.all((cs[1:] >= cs[:-1]) | (ls[1:] != ls[:-1])):
+                oc = np.argsort(cr)
+                order = oc[np.argsort(lab[oc], kind="stable")]
+                cs = cr[order]
+            gap = np.empty(len(cs))
+            gap[:-1] = cs[1:] - cs[:-1]
+            gap[last] = cs[starts] + period - cs[last]  # the wrap-around gap sits on each group's last element
+            biggest = np.maximum.reduceat(gap, starts)
+            cut = np.minimum.reduceat(np.where(gap == biggest[group], idx, len(cs)), starts)
+            shift = (idx <= cut[group]) & (cut[group] != last[group])
+            col[rows[order]] = cs + period * shift
+            spans[ls[starts]] |= biggest < 2.2 * rmax_multi
+        x[:, axis] = col
     return x, spans
 
 
@@ -117,12 +144,14 @@ def granule_table(state: ParticleState, labels: np.ndarray, seeds: np.ndarray | 
         for b in range(a, 3):
             cov[:, a, b] = cov[:, b, a] = np.bincount(labels, vol * d[:, a] * d[:, b], minlength=g) / vsum
     _, axes = np.linalg.eigh(cov)  # columns are principal axes
-    proj = np.einsum("ni,nij->nj", d, axes[labels])
     order = np.argsort(labels, kind="stable")
-    starts = _group_starts(labels[order])
+    ls = labels[order]
+    starts = _group_starts(ls)
+    # projections row by row, taken in granule order (the axes gather then runs in sequence)
+    proj = np.einsum("ni,nij->nj", d[order], axes[ls])
     r = state.radius[order, None]
-    lo = np.minimum.reduceat(proj[order] - r, starts, axis=0)
-    hi = np.maximum.reduceat(proj[order] + r, starts, axis=0)
+    lo = np.minimum.reduceat(proj - r, starts, axis=0)
+    hi = np.maximum.reduceat(proj + r, starts, axis=0)
     extents = -np.sort(-(hi - lo), axis=1)
     return GranuleTable(
         n_particles=count, n_seeds=np.bincount(labels, seeds.astype(float), minlength=g).astype(int),

@@ -26,6 +26,12 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
     arrays = [np.asarray(v) for v in columns.values()]
     row = ",".join("{:d}" if a.dtype.kind in "iub" else "{}" if a.dtype.kind in "US" else FLOAT_FORMAT
                    for a in arrays)
+    if arrays and len(arrays[0]) and all(a.dtype.kind in "ib" or (a.dtype.kind == "u" and a.itemsize < 8)
+                                         for a in arrays):
+        with open(path, "wb") as fh:  # integer tables (labels.csv): formatted by numpy, same text
+            fh.write((",".join(columns) + "\n").encode())
+            fh.write(_int_rows(arrays))
+        return path
     with open(path, "w", newline="") as fh:
         fh.write(",".join(columns) + "\n")
         if arrays and len(arrays[0]):
@@ -33,6 +39,39 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
             fh.write("\n".join(map(row.format, *lists)))
             fh.write("\n")
     return path
+
+
+def _int_rows(arrays) -> bytes:
+    """Rows of integer columns as "a,b\\n" text, as "{:d}" writes them (~2x faster than
+    str.format): each column's decimal digits go into a fixed-width byte matrix, leading
+    zeros become 0 bytes, and the 0 bytes are dropped."""
+    n = len(arrays[0])
+    blocks = []
+    for a in arrays:
+        a = np.asarray(a).astype(np.int64)
+        mag = np.abs(a)
+        top = int(mag.max(initial=0))
+        if top < 0:  # abs(INT64_MIN) overflows
+            raise OverflowError("integer column holds -2**63")
+        w = len(str(top))
+        dt = np.uint32 if top < 2**32 else np.uint64
+        v = mag.astype(dt)
+        mat = np.empty((n, w + 2), np.uint8)  # sign, w digits, separator
+        ten = dt(10)
+        for k in range(w, 0, -1):
+            q = v // ten
+            mat[:, k] = (v - q * ten).astype(np.uint8) + 48
+            v = q
+        digits = (np.searchsorted(10 ** np.arange(1, w, dtype=np.int64), mag, side="right") + 1 if w > 1
+                  else np.ones(n, np.int64))
+        mat[:, 1:w + 1][np.arange(1, w + 1) < (w + 1 - digits)[:, None]] = 0
+        mat[:, 0] = np.where(a < 0, 45, 0)  # '-'
+        mat[:, w + 1] = 44  # ','
+        blocks.append(mat)
+    mat = np.concatenate(blocks, axis=1)
+    mat[:, -1] = 10  # the last separator is the newline
+    flat = mat.ravel()
+    return flat[flat != 0].tobytes()
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
@@ -52,12 +91,22 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return out
 
 
+_SHA256_CACHE: dict[tuple, str] = {}
+
+
 def file_sha256(path: str | Path) -> str:
+    """SHA-256 of a file; remembered per (path, inode, size, mtime) within the process, so that
+    the outputs of several methods on one dump hash it once."""
+    st = Path(path).stat()
+    key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+    if key in _SHA256_CACHE:
+        return _SHA256_CACHE[key]
     h = hashlib.sha256()
     with open(path, "rb") as fh:
         for chunk in iter(lambda: fh.read(1 << 22), b""):
             h.update(chunk)
-    return h.hexdigest()
+    _SHA256_CACHE[key] = h.hexdigest()
+    return _SHA256_CACHE[key]
 
 
 def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results) -> dict:

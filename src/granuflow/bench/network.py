@@ -178,6 +178,8 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
     (and optionally write) a markdown or CSV table."""
     from ..network.bridges import BridgeModel, pairs_from_state
 
+    # the goal is one core: polars (the dump reader's fast path) gets one thread unless told otherwise
+    os.environ.setdefault("POLARS_MAX_THREADS", "1")
     own_dir = workdir is None
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-")) if own_dir else Path(workdir)
     work.mkdir(parents=True, exist_ok=True)
@@ -197,6 +199,10 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
             del st, i, j
         del table
         import igraph  # noqa: F401  (imports, ~0.5 s, are not timed)
+        try:
+            import polars  # noqa: F401  (the dump reader's fast path; one thread, see run_benchmark)
+        except ImportError:
+            pass
 
         load_before = _load_average()
         passes = []

@@ -151,6 +151,32 @@ def _tree_coordinates(state: ParticleState, reach: float):
     return x, size
 
 
+def _periodic_images(x: np.ndarray, rows: np.ndarray, size: np.ndarray, periodic: np.ndarray, reach: float):
+    """Positions and state rows of the periodic images (shift +-L per periodic axis, all
+    combinations) of the atoms within ``reach`` of a periodic face."""
+    shifts = np.zeros((len(x), 3), np.int8)  # -1, 0, +1 box lengths per axis
+    near = np.zeros(len(x), bool)
+    for axis in np.flatnonzero(periodic):
+        low, high = x[:, axis] < reach, x[:, axis] >= size[axis] - reach
+        shifts[low, axis], shifts[high, axis] = 1, -1
+        near |= low | high
+    cand = np.flatnonzero(near)
+    out_x, out_rows = [], []
+    sel = shifts[cand]
+    for combo in np.ndindex(2, 2, 2):  # which of the axes with a shift are applied
+        if combo == (0, 0, 0):
+            continue
+        use = np.array(combo, bool)
+        ok = np.all(sel[:, use] != 0, axis=1)
+        k = cand[ok]
+        if len(k):
+            out_x.append(x[k] + np.where(use, shifts[k], 0) * size)
+            out_rows.append(rows[k])
+    if not out_x:
+        return np.empty((0, 3)), np.empty(0, np.int64)
+    return np.vstack(out_x), np.concatenate(out_rows)
+
+
 def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarray, np.ndarray]:
     """Row pairs whose centres are closer than max_sep_ratio (ri + rj): every pair LIGGGHTS could bridge."""
     cls = size_classes(state.radius)
@@ -159,19 +185,42 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
     reach = model.max_sep_ratio * 2.0 * rmax.max(initial=0.0)
     x, size = _tree_coordinates(state, reach)
     members = [np.flatnonzero(cls == c) for c in range(n_cls)]
-    trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
+    periodic = state.box.periodic_mask
     found_i, found_j = [], []
-    for a in range(n_cls):
-        for b in range(a, n_cls):
-            r = model.max_sep_ratio * (rmax[a] + rmax[b])
-            if a == b:
-                p = trees[a].query_pairs(r, output_type="ndarray")
-                pi, pj = p[:, 0], p[:, 1]
-            else:
-                m = trees[a].sparse_distance_matrix(trees[b], r, output_type="ndarray")
-                pi, pj = m["i"], m["j"]
-            found_i.append(members[a][pi])
-            found_j.append(members[b][pj])
+    if len(x) and np.all(4.0 * reach < state.box.length[periodic]):
+        # open trees over the atoms plus periodic images of those within `reach` of a face:
+        # ~1.5x faster than periodic trees (boxsize), and the same pairs (any image closer
+        # than r <= reach to an atom in the box is among the images)
+        images = [_periodic_images(x[m], m, size, periodic, reach) for m in members]
+        extended = [cKDTree(np.vstack([x[m], xi]), balanced_tree=False, compact_nodes=False)
+                    for m, (xi, _) in zip(members, images)]
+        rows = [np.r_[m, r] for m, (_, r) in zip(members, images)]
+        for a in range(n_cls):
+            for b in range(a, n_cls):
+                r = model.max_sep_ratio * (rmax[a] + rmax[b])
+                if a == b:
+                    p = extended[a].query_pairs(r, output_type="ndarray")
+                    p = p[p[:, 0] < len(members[a])]  # image-image pairs repeat atom-image ones
+                    found_i.append(rows[a][p[:, 0]])
+                    found_j.append(rows[a][p[:, 1]])
+                else:  # atoms and images of class a against the atoms of class b
+                    tree_b = cKDTree(x[members[b]], balanced_tree=False, compact_nodes=False)
+                    m = extended[a].sparse_distance_matrix(tree_b, r, output_type="ndarray")
+                    found_i.append(rows[a][m["i"]])
+                    found_j.append(members[b][m["j"]])
+    else:
+        trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
+        for a in range(n_cls):
+            for b in range(a, n_cls):
+                r = model.max_sep_ratio * (rmax[a] + rmax[b])
+                if a == b:
+                    p = trees[a].query_pairs(r, output_type="ndarray")
+                    pi, pj = p[:, 0], p[:, 1]
+                else:
+                    m = trees[a].sparse_distance_matrix(trees[b], r, output_type="ndarray")
+                    pi, pj = m["i"], m["j"]
+                found_i.append(members[a][pi])
+                found_j.append(members[b][pj])
     if not found_i:
         return np.empty(0, np.int64), np.empty(0, np.int64)
     return canonical_pairs(np.concatenate(found_i), np.concatenate(found_j))
@@ -186,35 +235,46 @@ def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: Bridg
     atom dumps print positions with 6 digits (1e-8 m), and the capillary force jumps at
     contact (the separated Rabinovich branch tends to (1 + sin^2 alpha) times the touching
     one), so near-contact pairs need LIGGGHTS's own gap."""
-    parts = []
-    for s in range(0, len(i), CHUNK):
-        a, b = i[s:s + CHUNK], j[s:s + CHUNK]
-        delta = state.box.minimum_image(state.x[a] - state.x[b])
-        if gap is not None:
-            dist = np.linalg.norm(delta, axis=1)
-            delta *= ((state.radius[a] + state.radius[b] + gap[s:s + CHUNK]) / dist)[:, None]
-        parts.append(physics.bridge_forces(
-            delta, state.radius[a], state.radius[b], state.liquid[a], state.liquid[b],
-            state.v[a], state.v[b], state.omega[a], state.omega[b],
-            surface_tension=model.surface_tension, viscosity=model.viscosity, theta=model.theta,
-            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio,
-            volume_fraction=model.volume_fraction))
+    parts = list(_force_chunks(state, i, j, model, gap))
     if not parts:
         empty = {k: np.empty(0) for k in ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")}
         return {**empty, "active": np.empty(0, bool), "force": np.empty((0, 3))}
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
+def _force_chunks(state, i, j, model, gap):
+    """physics.bridge_forces per CHUNK of pairs (see pair_forces)."""
+    for s in range(0, len(i), CHUNK):
+        a, b = i[s:s + CHUNK], j[s:s + CHUNK]
+        delta = state.box.minimum_image(state.x[a] - state.x[b])
+        if gap is not None:
+            dist = np.linalg.norm(delta, axis=1)
+            delta *= ((state.radius[a] + state.radius[b] + gap[s:s + CHUNK]) / dist)[:, None]
+        yield physics.bridge_forces(
+            delta, state.radius[a], state.radius[b], state.liquid[a], state.liquid[b],
+            state.v[a], state.v[b], state.omega[a], state.omega[b],
+            surface_tension=model.surface_tension, viscosity=model.viscosity, theta=model.theta,
+            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio,
+            volume_fraction=model.volume_fraction)
+
+
 def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,
                    gap: np.ndarray | None = None) -> BridgeNetwork:
     """The active bridges among candidate row pairs (i, j) (optional known gaps, see pair_forces)."""
-    f = pair_forces(state, i, j, model, gap)
-    on = f["active"]
+    keys = ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")
+    kept = {k: [] for k in ("on",) + keys}
+    for f in _force_chunks(state, i, j, model, gap):  # keep only the active rows of each chunk
+        on = f["active"]
+        kept["on"].append(on)
+        for k in keys:
+            kept[k].append(f[k][on])
+    on = np.concatenate(kept["on"]) if kept["on"] else np.zeros(0, bool)
+    col = {k: np.concatenate(v) if v else np.empty(0) for k, v in kept.items() if k != "on"}
     i, j = i[on], j[on]
     return BridgeNetwork(
-        n_particles=len(state), i=i, j=j, id_i=state.id[i], id_j=state.id[j], gap=f["gap"][on],
-        f_cap=np.abs(f["f_cap"][on]), f_visc_n=np.abs(f["f_visc_n"][on]), f_visc_t=f["f_visc_t"][on],
-        f_bridge=f["f_bridge"][on])
+        n_particles=len(state), i=i, j=j, id_i=state.id[i], id_j=state.id[j], gap=col["gap"],
+        f_cap=np.abs(col["f_cap"]), f_visc_n=np.abs(col["f_visc_n"]), f_visc_t=col["f_visc_t"],
+        f_bridge=col["f_bridge"])
 
 
 def network_from_state(state: ParticleState, model: BridgeModel, pairs: Frame | None = None) -> BridgeNetwork:

@@ -55,7 +55,19 @@ def strongest_edges(weight: np.ndarray, zeta: float) -> np.ndarray:
     if not 0.0 <= zeta < 1.0:
         raise ConfigError(f"zeta={zeta:g} must be in [0, 1)")
     drop = int(np.floor(zeta * len(weight)))
-    return np.sort(np.argsort(weight, kind="stable")[drop:])
+    weight = np.asarray(weight)
+    if drop == 0:
+        return np.arange(len(weight))
+    if weight.dtype.kind != "f" or np.isnan(weight).any():
+        return np.sort(np.argsort(weight, kind="stable")[drop:])
+    # the same edges as the stable argsort, without sorting: the drop-th smallest weight t is
+    # the threshold; of the edges at exactly t, the first ones (by index) are dropped
+    t = np.partition(weight, drop - 1)[drop - 1]
+    below = int(np.count_nonzero(weight < t))
+    keep = weight > t
+    at = np.flatnonzero(weight == t)
+    keep[at[drop - below:]] = True
+    return np.flatnonzero(keep)
 
 
 def component_granules(net: BridgeNetwork, zeta: float = 0.6, mass=None) -> Partition:
@@ -74,6 +86,16 @@ def morton_order(x: np.ndarray, bits: int = 10) -> np.ndarray:
         return np.zeros(0, np.int64)
     lo, hi = x.min(axis=0), x.max(axis=0)
     q = ((x - lo) / np.where(hi > lo, hi - lo, 1.0) * (2**bits - 1)).astype(np.uint64)
+    if bits == 10:  # spread each axis' bits to every third position ("magic numbers"): same code
+        code = np.zeros(len(x), np.uint64)
+        for axis in range(3):
+            v = q[:, axis] & np.uint64(0x3FF)
+            for shift, mask in ((16, 0x30000FF), (8, 0x300F00F), (4, 0x30C30C3), (2, 0x9249249)):
+                v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+            code |= v << np.uint64(axis)
+        if len(x) < 2**33:  # code < 2^30: code * n + row is unique, so a quicksort gives the stable order
+            return np.argsort(code * np.uint64(len(x)) + np.arange(len(x), dtype=np.uint64))
+        return np.argsort(code, kind="stable")
     code = np.zeros(len(x), np.uint64)
     for b in range(bits):
         for axis in range(3):
@@ -85,7 +107,9 @@ def _igraph(n, i, j):
     import igraph
 
     g = igraph.Graph(n=n)
-    g.add_edges(np.column_stack([i, j]))
+    # a zip of Python ints: the fastest edge input of the (limited-API) igraph wheels, ~2x
+    # an (m, 2) ndarray and ~4x Graph(n, edges=ndarray); same edges in the same order
+    g.add_edges(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
     return g
 
 

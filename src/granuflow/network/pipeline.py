@@ -50,10 +50,15 @@ class GranuleResult:
     fine_diameter_mm: float
 
     def gsd(self):
-        return continuous_gsd(self.table.size * 1e3, self.table.mass)
+        """The continuous GSD (computed once; the table is not expected to change)."""
+        if getattr(self, "_gsd", None) is None:
+            self._gsd = continuous_gsd(self.table.size * 1e3, self.table.mass)
+        return self._gsd
 
     def sieve_gsd(self):
-        return sieve_gsd(self.table.size * 1e3, self.table.mass)
+        if getattr(self, "_sieve_gsd", None) is None:
+            self._sieve_gsd = sieve_gsd(self.table.size * 1e3, self.table.mass)
+        return self._sieve_gsd
 
     def summary(self) -> dict:
         t = self.table
