@@ -82,18 +82,19 @@ def _brute_pairs(x, radius, box, ratio):
     return i, j
 
 
-@pytest.mark.parametrize("periodic", [(True, True, True), (True, False, True), (False, False, False)])
-def test_pairs_with_periodic_images_match_brute_force(periodic):
+@pytest.mark.parametrize("periodic, side, n", [((True, True, True), 0.02, 1500), ((True, False, True), 0.02, 1500),
+                                               ((False, False, False), 0.02, 1500),
+                                               ((True, True, True), 0.004, 60)])  # < 4 reach: boxsize trees
+def test_pairs_with_periodic_images_match_brute_force(periodic, side, n):
     rng = np.random.default_rng(9)
-    n = 1500
-    box = Box([0, 0, 0], [0.02, 0.015, 0.02], periodic)
+    box = Box([0, 0, 0], [side, 0.75 * side, side], periodic)
     radius = np.full(n, 5e-4)
     x = rng.random((n, 3)) * box.length
     state = ParticleState(id=np.arange(1, n + 1), type=np.ones(n, int), radius=radius, mass=np.ones(n), x=x,
                           v=np.zeros((n, 3)), omega=np.zeros((n, 3)), liquid=np.zeros(n), box=box)
     i, j = pairs_from_state(state, BridgeModel())
     bi, bj = _brute_pairs(x, radius, box, 1.1)
-    assert len(i) > 100
+    assert len(i) > 10
     np.testing.assert_array_equal(i, bi)
     np.testing.assert_array_equal(j, bj)
 

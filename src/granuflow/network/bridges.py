@@ -4,8 +4,9 @@ Two sources of candidate pairs give the same edge set:
 - ``pairs_from_dump``: the pairs LIGGGHTS lists in a ``compute pair/gran/local`` dump
   (every touching pair, and every non-touching pair that holds a bridge);
 - ``pairs_from_state``: a KD-tree search on the atom state alone, one tree per size
-  class (2-3x faster than one tree over all sizes, see the analysis notes), with
-  periodic axes passed to the tree as ``boxsize``.
+  class (2-3x faster than one tree over all sizes, see the analysis notes), over the
+  atoms plus the periodic images of those near a periodic face (open trees, ~1.6x faster
+  than periodic ``boxsize`` trees, which remain for boxes shorter than 4x the reach).
 Either way the bridge test and the forces are then recomputed from the state by
 ``granuflow.physics.bridge_forces`` (LIGGGHTS's own definitions), because the dump's
 force is the total (contact + bridge) only.
