@@ -186,3 +186,15 @@ def test_unwrap_matches_lexsort_form():
         got, want = unwrap_periodic(x, labels, box, radius), _unwrap_reference(x, labels, box, radius)
         np.testing.assert_array_equal(got[0], want[0])
         np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_long_mixed_csv_matches_row_format(tmp_path):
+    rng = np.random.default_rng(14)
+    n = 12_000  # above the distinct-value path's threshold
+    cols = {"k": np.arange(n), "flag": rng.random(n) < 0.3, "name": np.full(n, "leiden"),
+            "few": rng.choice([0.5, -0.0, 0.0, 1e-7, np.nan, np.inf, 1 / 3], n),
+            "many": rng.normal(0, 1e-3, n), "u": rng.integers(0, 9, n).astype(np.uint64)}
+    path = write_csv(tmp_path / "t.csv", cols)
+    lists = [v.astype(np.int64).tolist() if v.dtype.kind == "b" else v.tolist() for v in cols.values()]
+    want = "k,flag,name,few,many,u\n" + "\n".join(map("{:d},{:d},{},{:.9g},{:.9g},{:d}".format, *lists)) + "\n"
+    assert path.read_text() == want

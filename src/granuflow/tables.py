@@ -35,10 +35,31 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
     with open(path, "w", newline="") as fh:
         fh.write(",".join(columns) + "\n")
         if arrays and len(arrays[0]):
-            lists = [a.astype(np.int64).tolist() if a.dtype.kind == "b" else a.tolist() for a in arrays]
-            fh.write("\n".join(map(row.format, *lists)))
+            if len(arrays[0]) >= _DISTINCT_MIN_ROWS and all(a.dtype.kind in "iubfUS" for a in arrays):
+                fh.write("\n".join(map(",".join, zip(*map(_column_text, arrays)))))
+            else:
+                lists = [a.astype(np.int64).tolist() if a.dtype.kind == "b" else a.tolist() for a in arrays]
+                fh.write("\n".join(map(row.format, *lists)))
             fh.write("\n")
     return path
+
+
+#: Long tables format each distinct float once (granules.csv: most granules are singlets).
+_DISTINCT_MIN_ROWS = 10_000
+
+
+def _column_text(a: np.ndarray) -> list[str]:
+    """One column as the strings write_csv's row format gives its values."""
+    if a.dtype.kind in "iub":
+        return list(map(str, (a.astype(np.int64) if a.dtype.kind == "b" else a).tolist()))
+    if a.dtype.kind != "f":
+        return list(map(str, a.tolist()))
+    a = np.ascontiguousarray(a, np.float64)
+    fmt = FLOAT_FORMAT.format
+    bits, inverse = np.unique(a.view(np.int64), return_inverse=True)  # bit patterns: -0.0 stays apart
+    if 2 * len(bits) < len(a):
+        return np.array(list(map(fmt, bits.view(np.float64).tolist())), object)[inverse.ravel()].tolist()
+    return list(map(fmt, a.tolist()))
 
 
 def _int_rows(arrays) -> bytes:
