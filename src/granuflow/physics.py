@@ -184,31 +184,42 @@ def bridge_forces(delta, ri, rj, li, lj, vi, vj, omega_i, omega_j, *,
 
     Returns a dict of arrays: gap, active, f_cap (signed normal), f_visc_n (signed
     normal), f_visc_t (magnitude), f_bridge = |F_cap + F_visc| (0 where inactive),
-    and force (n, 3), the bridge force vector on i.
+    and force (n, 3), the bridge force vector on i. The forces are evaluated on the
+    active pairs only (the same formulas as the functions above).
     """
     delta = np.asarray(delta, float)
-    dist = np.linalg.norm(delta, axis=-1)
-    n = delta / dist[:, None]
+    dist = np.sqrt(np.einsum("ij,ij->i", delta, delta))
     ri, rj = np.asarray(ri, float), np.asarray(rj, float)
     gap = dist - ri - rj
-    r_eff = effective_radius(ri, rj)
     vb = bridge_volume(ri, rj, li, lj, volume_fraction)
     active = bridge_active(gap, ri, rj, vb, theta, max_sep_ratio)
-    vn = np.sum((np.asarray(vi, float) - np.asarray(vj, float)) * n, axis=-1)
-    f_cap = np.where(active, capillary_force(gap, r_eff, vb, surface_tension, theta), 0.0)
-    f_vn = np.where(active, viscous_normal_force(vn, gap, r_eff, viscosity, min_sep_ratio), 0.0)
-    vt = relative_tangential_velocity(delta, vi, vj, ri, rj, omega_i, omega_j)
-    ft = np.where(active[:, None], viscous_tangential_coefficient(gap, r_eff, viscosity, min_sep_ratio)[:, None] * vt, 0.0)
-    force = (f_cap + f_vn)[:, None] * n + ft
-    return {
-        "gap": gap,
-        "active": active,
-        "f_cap": f_cap,
-        "f_visc_n": f_vn,
-        "f_visc_t": np.linalg.norm(ft, axis=-1),
-        "f_bridge": np.linalg.norm(force, axis=-1),
-        "force": force,
-    }
+    n_pairs = len(gap)
+    f_cap, f_vn, f_vt, f_b = (np.zeros(n_pairs) for _ in range(4))
+    force = np.zeros((n_pairs, 3))
+    on = np.flatnonzero(active)
+    if len(on):
+        d, r, g = delta[on], dist[on], gap[on]
+        n = d / r[:, None]
+        a, b = ri[on], rj[on]
+        r_eff = a * b / (a + b)
+        th = np.broadcast_to(np.asarray(theta, float), gap.shape)[on]
+        cap = capillary_force(g, r_eff, vb[on], surface_tension, th)
+        vr = np.asarray(vi, float)[on] - np.asarray(vj, float)[on]
+        vn = np.einsum("ij,ij->i", vr, n)
+        ratio = lubrication_ratio(g, r_eff, min_sep_ratio)
+        stokes = -6.0 * np.pi * viscosity * r_eff
+        visc_n = stokes * vn / ratio
+        coeff = stokes * (_NASE_LOG_COEFF * np.log(1.0 / ratio) + _NASE_CONST)
+        wr = (a[:, None] * np.asarray(omega_i, float)[on] + b[:, None] * np.asarray(omega_j, float)[on]) / r[:, None]
+        vt = vr - vn[:, None] * n - np.cross(wr, d)
+        ft = coeff[:, None] * vt
+        fv = (cap + visc_n)[:, None] * n + ft
+        f_cap[on], f_vn[on] = cap, visc_n
+        f_vt[on] = np.sqrt(np.einsum("ij,ij->i", ft, ft))
+        f_b[on] = np.sqrt(np.einsum("ij,ij->i", fv, fv))
+        force[on] = fv
+    return {"gap": gap, "active": active, "f_cap": f_cap, "f_visc_n": f_vn, "f_visc_t": f_vt,
+            "f_bridge": f_b, "force": force}
 
 
 # ---------------------------------------------------------------- drum and sieve kinematics
