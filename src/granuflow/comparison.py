@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import GranuflowError
-from .gsd import GSD, distances
+from .gsd import GSD, distances, read_gsd_csv
 from .report import plot_gsd
-from .tables import read_csv, write_csv
+from .tables import write_csv
 
 _NETWORK = re.compile(r"granules/(?P<frame>start|final)/(?P<method>component|leiden)_(?P<param>[^/]+)/"
                       r"f(?P<fill>[0-9.]+)_L(?P<liquid>[0-9.]+)/gsd\.csv$")
@@ -45,15 +45,6 @@ class Curve:
         return f"{self.method}{knob}"
 
 
-def read_gsd(path: Path) -> tuple[GSD, float]:
-    t = read_csv(path)
-    size, s_df = t["size_mm"], t["s_over_df"]
-    pos = size > 0
-    if not pos.any():
-        raise GranuflowError(f"{path}: no positive sizes")
-    return GSD(size, t["cum_mass_fraction"]), float(size[pos][0] / s_df[pos][0])
-
-
 def collect(results: Path) -> list[Curve]:
     """Every network and sieve GSD below `results` (the layout the Snakefile writes)."""
     curves = []
@@ -61,14 +52,15 @@ def collect(results: Path) -> list[Curve]:
         rel = path.relative_to(results).as_posix()
         m = _NETWORK.search(rel)
         if m:
-            gsd, d_f = read_gsd(path)
-            binned = read_gsd(path.with_name("gsd_sieve.csv"))[0] if path.with_name("gsd_sieve.csv").exists() else None
+            _, gsd, d_f = read_gsd_csv(path)
+            binned_path = path.with_name("gsd_sieve.csv")
+            binned = read_gsd_csv(binned_path)[1] if binned_path.exists() else None
             curves.append(Curve(m["method"], m["param"], m["frame"], float(m["fill"]), float(m["liquid"]), gsd, d_f,
                                 binned))
             continue
         m = _SIEVE.search(rel)
         if m:
-            gsd, d_f = read_gsd(path)
+            _, gsd, d_f = read_gsd_csv(path)
             curves.append(Curve("sieve", "", "final", float(m["fill"]), float(m["liquid"]), gsd, d_f))
     if not curves:
         raise GranuflowError(f"no gsd.csv under {results}; run the sweep first (`snakemake`)")

@@ -210,6 +210,27 @@ def gsd_rows(gsd: GSD, method: str, param: str, fine_diameter_mm: float) -> dict
             "s_over_df": gsd.size_mm / fine_diameter_mm, "cum_mass_fraction": gsd.cum_mass_fraction}
 
 
+def read_gsd_csv(path, method: str | None = None, param: str | None = None) -> tuple[str, GSD, float]:
+    """(label, GSD, d_f in mm) of the one GSD in a gsd.csv (pick one with method/param if it holds several)."""
+    from .tables import read_csv
+
+    t = read_csv(path)
+    n = len(t["method"])
+    sel = np.ones(n, bool)
+    if method:
+        sel &= t["method"] == method
+    if param:
+        sel &= t["param"] == param
+    groups = sorted(set(zip(t["method"][sel], t["param"][sel])))
+    if len(groups) != 1:
+        raise GranuflowError(f"{path}: holds {len(groups)} GSDs {groups}; choose one with --method/--param")
+    size, s_df = t["size_mm"][sel], t["s_over_df"][sel]
+    pos = size > 0
+    if not pos.any():
+        raise GranuflowError(f"{path}: no positive sizes")
+    return f"{groups[0][0]} {groups[0][1]}", GSD(size, t["cum_mass_fraction"][sel]), float(size[pos][0] / s_df[pos][0])
+
+
 # ---------------------------------------------------------------- comparison
 def distances(a: GSD, b: GSD) -> dict[str, float]:
     """Kolmogorov-Smirnov sup|Fa - Fb| and Wasserstein-1 on ln(size): integral |Fa - Fb| d ln s.

@@ -113,22 +113,6 @@ def granules(atoms, pairs, pair_keywords, frame, model, method, zeta, resolution
                f"d50 = {s['gsd']['d50_mm']:.3g} mm; largest holds {s['largest_granule_mass_fraction']:.1%} -> {out}")
 
 
-def _load_gsd(path: Path, method: str | None, param: str | None):
-    from ..errors import GranuflowError
-    from ..gsd import GSD
-    from ..tables import read_csv
-
-    t = read_csv(path)
-    sel = (t["method"] == method if method else True) & (t["param"] == param if param else True)
-    sel = sel if hasattr(sel, "__len__") else [True] * len(t["method"])
-    groups = sorted(set(zip(t["method"][sel], t["param"][sel])))
-    if len(groups) != 1:
-        raise GranuflowError(f"{path}: holds {len(groups)} GSDs {groups}; choose one with --method/--param")
-    order = [k for k in range(len(t["method"])) if sel[k]]
-    gsd = GSD(t["size_mm"][order], t["cum_mass_fraction"][order])
-    return f"{groups[0][0]} {groups[0][1]}", gsd, t["s_over_df"][order]
-
-
 @cli.command()
 @click.argument("gsd_a", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.argument("gsd_b", type=click.Path(exists=True, dir_okay=False, path_type=Path))
@@ -137,18 +121,17 @@ def _load_gsd(path: Path, method: str | None, param: str | None):
 @click.option("--plot", type=click.Path(path_type=Path), default=None, help="Also write both GSDs to this PNG.")
 def compare(gsd_a, gsd_b, methods, params, plot):
     """KS distance and Wasserstein-1 distance on ln(size) between two gsd.csv files."""
-    from ..gsd import distances
+    from ..gsd import distances, read_gsd_csv
     from ..report import plot_gsd
 
     picks = [(methods[k] if k < len(methods) else None, params[k] if k < len(params) else None) for k in range(2)]
-    (la, a, sa), (lb, b, sb) = (_load_gsd(p, *pick) for p, pick in zip((gsd_a, gsd_b), picks))
+    (la, a, d_f), (lb, b, _) = (read_gsd_csv(p, *pick) for p, pick in zip((gsd_a, gsd_b), picks))
     d = distances(a, b)
     click.echo(f"A: {gsd_a} ({la}); d50 = {a.quantile(0.5):.4g} mm")
     click.echo(f"B: {gsd_b} ({lb}); d50 = {b.quantile(0.5):.4g} mm")
     click.echo(f"ks = {d['ks']:.6g}")
     click.echo(f"w1_log = {d['w1_log']:.6g}")
     if plot:
-        d_f = float(a.size_mm[a.size_mm > 0][0] / sa[a.size_mm > 0][0])
         plot_gsd([(f"A {la}", a), (f"B {lb}", b)], plot, d_f)
 
 
