@@ -12,7 +12,8 @@ STUDY = gf_config.load(CONFIG_PATH)
 RESULTS = f"results/{STUDY['name']}"
 LOGS = f"logs/{STUDY['name']}"
 NP = STUDY["engine"]["np"]
-LAUNCHER = STUDY["engine"]["launcher"]
+# The SLURM profile passes --config launcher=srun: mpirun fails inside the plugin's jobs.
+LAUNCHER = config.get("launcher") or STUDY["engine"]["launcher"]
 FILLS = [f"{f:g}" for f in STUDY["sweep"]["fill_levels"]]
 LIQUIDS = [f"{q:g}" for q in STUDY["sweep"]["liquid_contents"]]
 
