@@ -13,6 +13,7 @@ import time
 
 import pytest
 
+from granuflow.engine.logwatch import LogWatcher
 from granuflow.engine.runner import run
 from granuflow.errors import DeckError, EngineError
 from granuflow.scenes.render import Point, render
@@ -123,6 +124,8 @@ def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
     deadline = time.monotonic() + 60
     while not list((deck / "restart").glob("granulate.4000.restart")) and time.monotonic() < deadline:
         time.sleep(0.05)
+    # the log is flushed at every thermo line: progress and failure checks see the run live
+    assert LogWatcher(deck / "log.liggghts").poll().last["Step"] >= 2000
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode != 0 and "interrupted" in err
