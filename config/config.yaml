@@ -34,7 +34,7 @@ liquid:                        # cohesion washino/capillary/viscous
 
 simulation:
   timestep: 5.0e-6             # s (0.16 of the fines' Rayleigh time 3.09e-5 s)
-  max_rayleigh_fraction: 0.3
+  max_rayleigh_fraction: 0.2    # measured: 0.3 T_R already doubles the bridge count
   skin: 2.5e-4                 # m
   thermo_interval: 2000        # steps
   restart_interval: 200000     # steps (~1 s simulated)

@@ -77,7 +77,7 @@ def test_schema_errors_name_key_value_and_range(tmp_path, smoke_raw, edit, expec
 def test_timestep_above_rayleigh_fraction(tmp_path, smoke_raw):
     smoke_raw["simulation"]["timestep"] = 4e-5
     with pytest.raises(ConfigError, match=r"simulation\.timestep = 4e-05 s is 0\.65 of the smallest particle's "
-                                          r"Rayleigh time \(6\.17e-05 s\); allowed: <= 0\.3 x T_R = 1\.85e-05 s"):
+                                          r"Rayleigh time \(6\.17e-05 s\); allowed: <= 0\.2 x T_R = 1\.23e-05 s"):
         config.load(write(tmp_path, smoke_raw))
 
 

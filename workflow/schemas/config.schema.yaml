@@ -128,11 +128,14 @@ properties:
     properties:
       timestep: {description: DEM timestep., type: number, exclusiveMinimum: 0, maximum: 1.0e-3, default: 5.0e-6, unit: s}
       max_rayleigh_fraction:
-        description: The timestep must not exceed this fraction of the fines' Rayleigh time.
+        description: >
+          The timestep must not exceed this fraction of the fines' Rayleigh time. Measured
+          (`granuflow bench timestep`, README): 0.16 T_R is as accurate as 0.05 T_R, 0.3 T_R doubles
+          the bridge count, 0.5 T_R blows up.
         type: number
         exclusiveMinimum: 0
         maximum: 0.5
-        default: 0.3
+        default: 0.2
         unit: "-"
       max_hertz_fraction:
         description: LIGGGHTS stops the run when the timestep exceeds this fraction of the Hertz contact time at the speeds it sees (fix check/timestep/gran).
