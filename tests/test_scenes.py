@@ -110,3 +110,22 @@ def test_granulate_refuses_a_bed_filled_with_other_particles(fill_run, smoke_raw
     other = config.Study(config.validate(smoke_raw))
     with pytest.raises(DeckError, match=r"was filled with other particles settings \(seeds\); re-run the fill"):
         render(other, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g", source=fill_run)
+
+
+def test_moving_mesh_rotation_turns_the_bed_too(fill_run, smoke_raw, tmp_path):
+    from granuflow import config
+    from granuflow.engine.runner import run
+
+    smoke_raw["drum"]["rotation"] = "moving_mesh"
+    study = config.Study(config.validate(smoke_raw))
+    deck = tmp_path / "g"
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    text = (deck / "in.liggghts").read_text()
+    assert "move/mesh mesh drum rotate origin 0. 0. 0. axis 0. 0. 1. period 1.0" in text
+    assert "surface_ang_vel" not in text
+    run(deck)
+    s = read_state(deck / "post" / "final.atoms")
+    r = np.hypot(s.x[:, 0], s.x[:, 1])
+    near = r + s.radius > study.radius - 0.3e-3
+    v_t = (s.x[near, 0] * s.v[near, 1] - s.x[near, 1] * s.v[near, 0]) / r[near]
+    assert 0.4 * study.omega * study.radius < v_t.mean() < 1.1 * study.omega * study.radius

@@ -33,7 +33,7 @@ def check(config: Path) -> None:
 @click.option("--fill", "fill", type=float, required=True, help="Fill level f (fraction, e.g. 0.04).")
 @click.option("--liquid", type=float, default=None, help="Liquid content L on the seeds (fraction, e.g. 0.12).")
 @click.option("--from", "source", type=click.Path(path_type=Path), default=None,
-              help="Completed run dir this scene starts from (granulate: a fill run).")
+              help="Completed run dir this scene starts from (granulate: a fill run; sieve: a granulate run).")
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Deck directory to write.")
 def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, out: Path) -> None:
     """Render SCENE of CONFIG at one sweep point into a self-contained deck directory."""
