@@ -184,3 +184,65 @@ def test_known_gap_overrides_rounded_positions():
     np.testing.assert_allclose(got, want, rtol=1e-9)
     touching = pair_forces(rounded, i, j, BridgeModel())["f_bridge"]
     assert want / touching > 1.4
+
+
+def _plain_bridge_forces(delta, ri, rj, li, lj, vi, vj, wi, wj, theta, **kw):
+    """bridge_forces in the plain form, from the public formula functions (masked, per active pair)."""
+    from granuflow import physics
+
+    dist = np.linalg.norm(delta, axis=1)
+    gap = dist - ri - rj
+    vb = physics.bridge_volume(ri, rj, li, lj)
+    on = physics.bridge_active(gap, ri, rj, vb, theta, kw["max_sep_ratio"])
+    r_eff = physics.effective_radius(ri, rj)[on]
+    n = delta[on] / dist[on, None]
+    cap = physics.capillary_force(gap[on], r_eff, vb[on], kw["surface_tension"], theta)
+    vn = np.sum((vi - vj)[on] * n, axis=1)
+    visc_n = physics.viscous_normal_force(vn, gap[on], r_eff, kw["viscosity"], kw["min_sep_ratio"])
+    vt = physics.relative_tangential_velocity(delta[on], vi[on], vj[on], ri[on], rj[on], wi[on], wj[on])
+    ft = physics.viscous_tangential_coefficient(gap[on], r_eff, kw["viscosity"], kw["min_sep_ratio"])[:, None] * vt
+    fv = (cap + visc_n)[:, None] * n + ft
+    return on, gap, cap, visc_n, np.linalg.norm(ft, axis=1), np.linalg.norm(fv, axis=1), fv
+
+
+@pytest.mark.parametrize("contact_angle", [0.0, 20.0])
+def test_chunked_column_kernel_equals_plain_form(monkeypatch, contact_angle):
+    """bridge_network / pair_forces (packed gathers, component kernel, unmasked capillary branch,
+    small chunks) give the plain per-pair formulas, touching and separated pairs mixed."""
+    import granuflow.network.bridges as bridges
+    from granuflow import physics
+
+    rng = np.random.default_rng(3)
+    n = 400
+    box = Box([0, 0, 0], [6e-3, 6e-3, 6e-3], (True, True, False))
+    radius = rng.choice([2.5e-4, 1e-3], n)
+    x = rng.uniform(0, 6e-3, (n, 3))
+    state = ParticleState(id=np.arange(n) + 1, type=np.ones(n, int), radius=radius, mass=np.ones(n),
+                          x=x, v=rng.normal(0, 0.05, (n, 3)), omega=rng.normal(0, 20, (n, 3)),
+                          liquid=np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0.001, 0.12, n)), box=box)
+    model = BridgeModel(contact_angle=contact_angle)
+    i, j = pairs_from_state(state, model)
+    monkeypatch.setattr(bridges, "CHUNK", 97)
+    delta = box.minimum_image(x[i] - x[j])
+    kw = dict(surface_tension=model.surface_tension, viscosity=model.viscosity,
+              min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio)
+    on, gap, cap, vn, vt, fb, fv = _plain_bridge_forces(delta, radius[i], radius[j], state.liquid[i],
+                                                        state.liquid[j], state.v[i], state.v[j],
+                                                        state.omega[i], state.omega[j], model.theta, **kw)
+    assert on.sum() > 20 and (gap[on] <= 0).sum() > 5 and (gap[on] > 0).sum() > 5
+    net = bridges.bridge_network(state, i, j, model)
+    np.testing.assert_array_equal(net.i, i[on])
+    np.testing.assert_array_equal(net.j, j[on])
+    # the gap is a difference of ~1e-3 m lengths: equal to their rounding (summation order of |delta|)
+    np.testing.assert_allclose(net.gap, gap[on], rtol=0, atol=1e-15)
+    for got, want in ((net.f_cap, np.abs(cap)), (net.f_visc_n, np.abs(vn)), (net.f_visc_t, vt), (net.f_bridge, fb)):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=0)
+    full = pair_forces(state, i, j, model)
+    np.testing.assert_array_equal(full["active"], on)
+    # components relative to the pair's force magnitude (a component may nearly cancel)
+    assert np.all(np.abs(full["force"][on] - fv) <= 1e-12 * fb[:, None])
+    assert not full["force"][~on].any() and not full["f_bridge"][~on].any()
+    plain = physics.bridge_forces(delta, radius[i], radius[j], state.liquid[i], state.liquid[j], state.v[i],
+                                  state.v[j], state.omega[i], state.omega[j], theta=model.theta, **kw)
+    np.testing.assert_allclose(plain["f_bridge"][on], fb, rtol=1e-12, atol=0)
+    assert not plain["f_bridge"][~on].any()

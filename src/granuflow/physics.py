@@ -126,15 +126,26 @@ def capillary_force(gap, r_eff, vb, surface_tension, theta=0.0):
     touch = ok & (gap <= 0)
     pref = 2.0 * np.pi * r_eff * surface_tension
     if np.any(touch):
-        g, r, v, t = gap[touch], r_eff[touch], vb[touch], theta[touch]
-        out[touch] = -pref[touch] * np.cos(t) * (1.0 - g * np.sqrt(np.pi * r / (2.0 * v)))
+        out[touch] = _capillary_touching(gap[touch], r_eff[touch], vb[touch], theta[touch], pref[touch])
     if np.any(sep):
-        g, r, v, t = gap[sep], r_eff[sep], vb[sep], theta[sep]
-        k = -1.0 + np.sqrt(1.0 + 2.0 * v / (np.pi * r * g * g))
-        d_spsp = 0.5 * g * k
-        alpha = np.sqrt(g / r * k)
-        out[sep] = -pref[sep] * (np.cos(t) / (1.0 + g / (2.0 * d_spsp)) + np.sin(alpha) * np.sin(alpha + t))
+        out[sep] = _capillary_separated(gap[sep], r_eff[sep], vb[sep], theta[sep], pref[sep])
     return out
+
+
+def _capillary_touching(g, r, v, t, pref):
+    """Rabinovich A11 with LIGGGHTS's overlap correction (gap g <= 0); pref = 2 pi rEff gamma."""
+    return -pref * np.cos(t) * (1.0 - g * np.sqrt(np.pi * r / (2.0 * v)))
+
+
+def _capillary_separated(g, r, v, t, pref):
+    """Rabinovich Eq. 19-20 with d_sp-sp from A3 (gap g > 0); pref = 2 pi rEff gamma.
+    A scalar theta == 0 skips the second sine (sin(alpha + 0) is sin(alpha))."""
+    k = -1.0 + np.sqrt(1.0 + 2.0 * v / (np.pi * r * g * g))
+    d_spsp = 0.5 * g * k
+    alpha = np.sqrt(g / r * k)
+    s = np.sin(alpha)
+    s_t = s if np.ndim(t) == 0 and t == 0 else np.sin(alpha + t)
+    return -pref * (np.cos(t) / (1.0 + g / (2.0 * d_spsp)) + s * s_t)
 
 
 def lubrication_ratio(gap, r_eff, min_sep_ratio):
@@ -184,42 +195,89 @@ def bridge_forces(delta, ri, rj, li, lj, vi, vj, omega_i, omega_j, *,
 
     Returns a dict of arrays: gap, active, f_cap (signed normal), f_visc_n (signed
     normal), f_visc_t (magnitude), f_bridge = |F_cap + F_visc| (0 where inactive),
-    and force (n, 3), the bridge force vector on i. The forces are evaluated on the
-    active pairs only (the same formulas as the functions above).
+    and force (n, 3), the bridge force vector on i. The forces are evaluated by
+    bridge_forces_columns (the same formulas as the functions above).
     """
-    delta = np.asarray(delta, float)
-    dist = np.sqrt(np.einsum("ij,ij->i", delta, delta))
+    delta = np.asarray(delta, float).reshape(-1, 3)
     ri, rj = np.asarray(ri, float), np.asarray(rj, float)
-    gap = dist - ri - rj
     vb = bridge_volume(ri, rj, li, lj, volume_fraction)
+    vr = np.asarray(vi, float) - np.asarray(vj, float)
+    w = ri[:, None] * np.asarray(omega_i, float) + rj[:, None] * np.asarray(omega_j, float)
+    f = bridge_forces_columns(delta.T, ri, rj, vb, vr.reshape(-1, 3).T, w.reshape(-1, 3).T,
+                              surface_tension=surface_tension, viscosity=viscosity, theta=theta,
+                              min_sep_ratio=min_sep_ratio, max_sep_ratio=max_sep_ratio, vectors=True)
+    off = ~f["active"]
+    for k in ("f_cap", "f_visc_n", "f_visc_t", "f_bridge"):
+        f[k][off] = 0.0
+    f["force"][off] = 0.0
+    return f
+
+
+def _norm2(x, y, z):
+    """x^2 + y^2 + z^2, summed as numpy's einsum("ij,ij->i") sums a row of 3 (first + last, then middle)."""
+    out = x * x
+    out += z * z
+    out += y * y
+    return out
+
+
+def bridge_forces_columns(delta, ri, rj, vb, vr, w, *, surface_tension, viscosity, theta=0.0,
+                          min_sep_ratio=0.02, max_sep_ratio=1.1, vectors=False, active_only=False):
+    """bridge_forces on components: delta = xi - xj, vr = vi - vj and w = ri omega_i + rj omega_j
+    as sequences of 3 arrays (x, y, z), vb = bridge_volume. Every pair is evaluated (values of
+    inactive pairs are meaningless); ``active_only`` returns only the active rows (``active``
+    is still the mask over all rows), ``vectors`` adds ``force`` (n, 3). Same formulas as the functions above."""
+    dx, dy, dz = delta
+    dist = np.sqrt(_norm2(dx, dy, dz))
+    gap = dist - ri - rj
     active = bridge_active(gap, ri, rj, vb, theta, max_sep_ratio)
-    n_pairs = len(gap)
-    f_cap, f_vn, f_vt, f_b = (np.zeros(n_pairs) for _ in range(4))
-    force = np.zeros((n_pairs, 3))
-    on = np.flatnonzero(active)
-    if len(on):
-        d, r, g = delta[on], dist[on], gap[on]
-        n = d / r[:, None]
-        a, b = ri[on], rj[on]
-        r_eff = a * b / (a + b)
-        th = np.broadcast_to(np.asarray(theta, float), gap.shape)[on]
-        cap = capillary_force(g, r_eff, vb[on], surface_tension, th)
-        vr = np.asarray(vi, float)[on] - np.asarray(vj, float)[on]
-        vn = np.einsum("ij,ij->i", vr, n)
-        ratio = lubrication_ratio(g, r_eff, min_sep_ratio)
+    on = None
+    if active_only and not active.all():
+        on = np.flatnonzero(active)
+        dx, dy, dz, dist, gap, ri, rj, vb = (q[on] for q in (dx, dy, dz, dist, gap, ri, rj, vb))
+        vr, w = [q[on] for q in vr], [q[on] for q in w]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        r_eff = ri * rj / (ri + rj)
+        pref = 2.0 * np.pi * r_eff * surface_tension
+        th = np.asarray(theta, float)
+        t = th if th.ndim == 0 else np.broadcast_to(th, active.shape)
+        if on is not None and t.ndim:
+            t = t[on]
+        sep = gap > 0
+        if sep.all():
+            cap = _capillary_separated(gap, r_eff, vb, t, pref)
+        else:
+            cap = np.where(sep, _capillary_separated(gap, r_eff, vb, t, pref),
+                           _capillary_touching(gap, r_eff, vb, t, pref))
+        cap[vb < MIN_BRIDGE_VOLUME] = 0.0
+        nx, ny, nz = dx / dist, dy / dist, dz / dist
+        vrx, vry, vrz = vr
+        vn = _norm_dot(vrx, vry, vrz, nx, ny, nz)
+        ratio = lubrication_ratio(gap, r_eff, min_sep_ratio)
         stokes = -6.0 * np.pi * viscosity * r_eff
         visc_n = stokes * vn / ratio
         coeff = stokes * (_NASE_LOG_COEFF * np.log(1.0 / ratio) + _NASE_CONST)
-        wr = (a[:, None] * np.asarray(omega_i, float)[on] + b[:, None] * np.asarray(omega_j, float)[on]) / r[:, None]
-        vt = vr - vn[:, None] * n - np.cross(wr, d)
-        ft = coeff[:, None] * vt
-        fv = (cap + visc_n)[:, None] * n + ft
-        f_cap[on], f_vn[on] = cap, visc_n
-        f_vt[on] = np.sqrt(np.einsum("ij,ij->i", ft, ft))
-        f_b[on] = np.sqrt(np.einsum("ij,ij->i", fv, fv))
-        force[on] = fv
-    return {"gap": gap, "active": active, "f_cap": f_cap, "f_visc_n": f_vn, "f_visc_t": f_vt,
-            "f_bridge": f_b, "force": force}
+        wx, wy, wz = w[0] / dist, w[1] / dist, w[2] / dist
+        # vt = vr - vn n - w x delta, written out by components (as np.cross orders them)
+        ftx = coeff * ((vrx - vn * nx) - (wy * dz - wz * dy))
+        fty = coeff * ((vry - vn * ny) - (wz * dx - wx * dz))
+        ftz = coeff * ((vrz - vn * nz) - (wx * dy - wy * dx))
+        fn = cap + visc_n
+        fvx, fvy, fvz = fn * nx + ftx, fn * ny + fty, fn * nz + ftz
+        out = {"gap": gap, "f_cap": cap, "f_visc_n": visc_n,
+               "f_visc_t": np.sqrt(_norm2(ftx, fty, ftz)), "f_bridge": np.sqrt(_norm2(fvx, fvy, fvz))}
+    out["active"] = active
+    if vectors:
+        out["force"] = np.column_stack([fvx, fvy, fvz])
+    return out
+
+
+def _norm_dot(ax, ay, az, bx, by, bz):
+    """a . b, summed in the order of _norm2."""
+    out = ax * bx
+    out += az * bz
+    out += ay * by
+    return out
 
 
 # ---------------------------------------------------------------- drum and sieve kinematics

@@ -240,23 +240,42 @@ def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: Bridg
     if not parts:
         empty = {k: np.empty(0) for k in ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")}
         return {**empty, "active": np.empty(0, bool), "force": np.empty((0, 3))}
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    off = ~out["active"]
+    for k in ("f_cap", "f_visc_n", "f_visc_t", "f_bridge", "force"):
+        out[k][off] = 0.0  # as physics.bridge_forces: no force where no bridge
+    return out
 
 
-def _force_chunks(state, i, j, model, gap):
-    """physics.bridge_forces per CHUNK of pairs (see pair_forces)."""
+def _force_chunks(state, i, j, model, gap, active_only=False):
+    """physics.bridge_forces per CHUNK of pairs (see pair_forces): the per-particle fields are
+    packed once into rows (x, v, radius * omega, radius, volume * liquid), so that each chunk
+    takes two gathers, and the kernel runs on components."""
+    n = len(state)
+    packed = np.empty((11, n))
+    packed[0:3] = state.x.T
+    packed[3:6] = state.v.T
+    packed[6:9] = (state.radius[:, None] * state.omega).T
+    packed[9] = state.radius
+    packed[10] = physics.particle_volume(state.radius) * state.liquid
+    lengths = [(axis, state.box.length[axis]) for axis in np.flatnonzero(state.box.periodic_mask)]
     for s in range(0, len(i), CHUNK):
-        a, b = i[s:s + CHUNK], j[s:s + CHUNK]
-        delta = state.box.minimum_image(state.x[a] - state.x[b])
+        pa = np.take(packed, i[s:s + CHUNK], axis=1)
+        pb = np.take(packed, j[s:s + CHUNK], axis=1)
+        delta = pa[0:3] - pb[0:3]
+        for axis, length in lengths:  # minimum image, as Box.minimum_image
+            d = delta[axis]
+            d -= length * np.round(d / length)
+        ra, rb = pa[9], pb[9]
         if gap is not None:
-            dist = np.linalg.norm(delta, axis=1)
-            delta *= ((state.radius[a] + state.radius[b] + gap[s:s + CHUNK]) / dist)[:, None]
-        yield physics.bridge_forces(
-            delta, state.radius[a], state.radius[b], state.liquid[a], state.liquid[b],
-            state.v[a], state.v[b], state.omega[a], state.omega[b],
+            dist = np.linalg.norm(delta.T, axis=1)
+            delta *= (ra + rb + gap[s:s + CHUNK]) / dist
+        vb = model.volume_fraction * (pa[10] + pb[10])
+        yield physics.bridge_forces_columns(
+            delta, ra, rb, vb, pa[3:6] - pb[3:6], pa[6:9] + pb[6:9],
             surface_tension=model.surface_tension, viscosity=model.viscosity, theta=model.theta,
-            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio,
-            volume_fraction=model.volume_fraction)
+            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio, vectors=not active_only,
+            active_only=active_only)
 
 
 def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,
@@ -264,14 +283,14 @@ def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: Br
     """The active bridges among candidate row pairs (i, j) (optional known gaps, see pair_forces)."""
     keys = ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")
     kept = {k: [] for k in ("on",) + keys}
-    for f in _force_chunks(state, i, j, model, gap):  # keep only the active rows of each chunk
-        on = f["active"]
-        kept["on"].append(on)
+    for f in _force_chunks(state, i, j, model, gap, active_only=True):  # active rows of each chunk only
+        kept["on"].append(f["active"])
         for k in keys:
-            kept[k].append(f[k][on])
+            kept[k].append(f[k])
     on = np.concatenate(kept["on"]) if kept["on"] else np.zeros(0, bool)
     col = {k: np.concatenate(v) if v else np.empty(0) for k, v in kept.items() if k != "on"}
-    i, j = i[on], j[on]
+    if not on.all():
+        i, j = i[on], j[on]
     return BridgeNetwork(
         n_particles=len(state), i=i, j=j, id_i=state.id[i], id_j=state.id[j], gap=col["gap"],
         f_cap=np.abs(col["f_cap"]), f_visc_n=np.abs(col["f_visc_n"]), f_visc_t=col["f_visc_t"],
