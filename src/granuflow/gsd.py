@@ -63,14 +63,13 @@ def unwrap_periodic(x, labels, box, radius):
     rows = np.flatnonzero(multi)
     single = np.flatnonzero(~multi)
     lab = labels[rows]
-    by_label = np.argsort(lab, kind="stable")
+    by_label = stable_label_order(lab)
     ls = lab[by_label]
     starts = _group_starts(ls) if len(ls) else np.zeros(0, np.int64)
     sizes = np.diff(np.r_[starts, len(ls)])
-    group = np.repeat(np.arange(len(starts)), sizes)
     last = np.r_[starts[1:], len(ls)] - 1
-    idx = np.arange(len(ls))
     rmax_multi = np.maximum.reduceat(radius[rows][by_label], starts) if len(ls) else np.zeros(0)
+    grouped = rows[by_label]  # rows of the multi-particle granules, granule by granule
     for axis in axes:
         period = box.length[axis]
         c = box.lo[axis] + np.mod(x[:, axis] - box.lo[axis], period)
@@ -79,27 +78,62 @@ def unwrap_periodic(x, labels, box, radius):
             cs1 = c[single]
             spans[labels[single]] |= (cs1 + period - cs1) < 2.2 * radius[single]
         if len(rows):
-            # order by (granule, coordinate): the order among equal coordinates does not change
-            # any gap, so a quicksort on the coordinate then a stable sort on the label will do
-            cr = c[rows]
-            # one quicksort on granule * 2 + coordinate fraction; where rounding could not tell two
-            # coordinates of a granule apart, the exact two-pass sort takes over
-            order = np.argsort(lab * 2.0 + (cr - box.lo[axis]) / period)
-            cs = cr[order]
-            if not np.all((cs[1:] >= cs[:-1]) | (ls[1:] != ls[:-1])):
-                oc = np.argsort(cr)
-                order = oc[np.argsort(lab[oc], kind="stable")]
-                cs = cr[order]
-            gap = np.empty(len(cs))
-            gap[:-1] = cs[1:] - cs[:-1]
-            gap[last] = cs[starts] + period - cs[last]  # the wrap-around gap sits on each group's last element
-            biggest = np.maximum.reduceat(gap, starts)
-            cut = np.minimum.reduceat(np.where(gap == biggest[group], idx, len(cs)), starts)
-            shift = (idx <= cut[group]) & (cut[group] != last[group])
-            col[rows[order]] = cs + period * shift
-            spans[ls[starts]] |= biggest < 2.2 * rmax_multi
+            # A granule whose wrap-around gap (min + period - max) exceeds its extent max - min
+            # (which bounds every inner gap, also after rounding) is cut there: nothing moves and
+            # no sort is needed. Only the others (granules across a face) are sorted.
+            cg = c[grouped]
+            mn, mx = np.minimum.reduceat(cg, starts), np.maximum.reduceat(cg, starts)
+            wrap_gap = mn + period - mx
+            easy = wrap_gap > mx - mn
+            spans[ls[starts[easy]]] |= wrap_gap[easy] < 2.2 * rmax_multi[easy]
+            if not easy.all():
+                hard = np.flatnonzero(~easy)
+                sel = np.repeat(~easy, sizes)
+                _unwrap_cut(col, spans, grouped[sel], ls[sel], cg[sel], sizes[hard], rmax_multi[hard],
+                            box.lo[axis], period)
         x[:, axis] = col
     return x, spans
+
+
+def _unwrap_cut(col, spans, rows, lab, cr, sizes, rmax, lo, period):
+    """The largest-gap cut of granules (rows grouped by granule ``lab``, coordinates ``cr``):
+    writes the unwrapped coordinates into col[rows] and ORs the spanning flag into spans."""
+    starts = np.r_[0, np.cumsum(sizes)[:-1]]
+    last = starts + sizes - 1
+    group = np.repeat(np.arange(len(starts)), sizes)
+    idx = np.arange(len(cr))
+    # order by (granule, coordinate): the order among equal coordinates does not change
+    # any gap. One quicksort on granule * 2 + coordinate fraction; where rounding could not
+    # tell two coordinates of a granule apart, the exact two-pass sort takes over.
+    order = np.argsort(lab * 2.0 + (cr - lo) / period)
+    cs = cr[order]
+    ls = lab[order]
+    if not np.all((cs[1:] >= cs[:-1]) | (ls[1:] != ls[:-1])):
+        oc = np.argsort(cr)
+        order = oc[np.argsort(lab[oc], kind="stable")]
+        cs = cr[order]
+    gap = np.empty(len(cs))
+    gap[:-1] = cs[1:] - cs[:-1]
+    gap[last] = cs[starts] + period - cs[last]  # the wrap-around gap sits on each group's last element
+    biggest = np.maximum.reduceat(gap, starts)
+    cut = np.minimum.reduceat(np.where(gap == biggest[group], idx, len(cs)), starts)
+    shift = (idx <= cut[group]) & (cut[group] != last[group])
+    col[rows[order]] = cs + period * shift
+    spans[lab[starts]] |= biggest < 2.2 * rmax
+
+
+def stable_label_order(labels: np.ndarray) -> np.ndarray:
+    """np.argsort(labels, kind="stable") for labels in [0, 2^31): one quicksort of
+    label * 2^32 + row (unique keys, so the same order), ~5x faster than the stable sort."""
+    labels = np.asarray(labels)
+    n = len(labels)
+    if n == 0 or n >= 2**32 or labels.dtype.kind not in "iu" or labels.min() < 0 or labels.max() >= 2**31:
+        return np.argsort(labels, kind="stable")
+    key = np.left_shift(labels.astype(np.int64), 32)
+    key |= np.arange(n, dtype=np.int64)
+    key.sort()
+    key &= 0xFFFFFFFF
+    return key.astype(np.intp, copy=False)
 
 
 @dataclass
@@ -144,7 +178,7 @@ def granule_table(state: ParticleState, labels: np.ndarray, seeds: np.ndarray | 
         for b in range(a, 3):
             cov[:, a, b] = cov[:, b, a] = np.bincount(labels, vol * d[:, a] * d[:, b], minlength=g) / vsum
     _, axes = np.linalg.eigh(cov)  # columns are principal axes
-    order = np.argsort(labels, kind="stable")
+    order = stable_label_order(labels)
     ls = labels[order]
     starts = _group_starts(ls)
     # projections row by row, taken in granule order (the axes gather then runs in sequence)
