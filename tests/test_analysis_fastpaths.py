@@ -198,3 +198,39 @@ def test_long_mixed_csv_matches_row_format(tmp_path):
     lists = [v.astype(np.int64).tolist() if v.dtype.kind == "b" else v.tolist() for v in cols.values()]
     want = "k,flag,name,few,many,u\n" + "\n".join(map("{:d},{:d},{},{:.9g},{:.9g},{:d}".format, *lists)) + "\n"
     assert path.read_text() == want
+
+
+def test_unwrap_compact_granules_match_lexsort_form():
+    """Compact granules (cut at the wrap-around gap without a sort) mixed with ones across a face."""
+    rng = np.random.default_rng(15)
+    box = Box([0, -1, 0.5], [1, 1, 0.7], (True, True, True))
+    for _ in range(100):
+        g = int(rng.integers(1, 15))
+        labels = rng.integers(0, g, 200)
+        centre = rng.random((g, 3)) * [1, 2, 0.2] + [0, -1, 0.5]
+        x = centre[labels] + rng.normal(0, rng.choice([0.001, 0.01, 0.2]), (200, 3))
+        labels = np.unique(labels, return_inverse=True)[1]
+        radius = rng.random(200) * 0.01
+        got, want = unwrap_periodic(x, labels, box, radius), _unwrap_reference(x, labels, box, radius)
+        np.testing.assert_array_equal(got[0], want[0])
+        np.testing.assert_array_equal(got[1], want[1])
+
+
+def test_stable_label_order_matches_stable_argsort():
+    from granuflow.gsd import stable_label_order
+
+    rng = np.random.default_rng(16)
+    for n, g in ((0, 1), (1, 1), (1000, 3), (5000, 4000)):
+        labels = rng.integers(0, g, n)
+        np.testing.assert_array_equal(stable_label_order(labels), np.argsort(labels, kind="stable"))
+
+
+def test_integer_csv_numpy_path_matches_polars_path(tmp_path, monkeypatch):
+    import granuflow.tables as tables
+
+    rng = np.random.default_rng(17)
+    cols = {"a": rng.integers(-10**15, 10**15, 500), "b": rng.random(500) < 0.5,
+            "c": rng.integers(0, 2**31, 500).astype(np.uint32)}
+    fast = write_csv(tmp_path / "fast.csv", cols).read_bytes()
+    monkeypatch.setattr(tables, "_int_rows_polars", lambda arrays: None)
+    assert write_csv(tmp_path / "plain.csv", cols).read_bytes() == fast

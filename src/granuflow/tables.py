@@ -28,9 +28,9 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
                    for a in arrays)
     if arrays and len(arrays[0]) and all(a.dtype.kind in "ib" or (a.dtype.kind == "u" and a.itemsize < 8)
                                          for a in arrays):
-        with open(path, "wb") as fh:  # integer tables (labels.csv): formatted by numpy, same text
+        with open(path, "wb") as fh:  # integer tables (labels.csv): formatted by polars or numpy, same text
             fh.write((",".join(columns) + "\n").encode())
-            fh.write(_int_rows(arrays))
+            fh.write(_int_rows_polars(arrays) or _int_rows(arrays))
         return path
     with open(path, "w", newline="") as fh:
         fh.write(",".join(columns) + "\n")
@@ -60,6 +60,20 @@ def _column_text(a: np.ndarray) -> list[str]:
     if 2 * len(bits) < len(a):
         return np.array(list(map(fmt, bits.view(np.float64).tolist())), object)[inverse.ravel()].tolist()
     return list(map(fmt, a.tolist()))
+
+
+def _int_rows_polars(arrays) -> bytes | None:
+    """The text of _int_rows by polars' CSV writer (~6x faster), or None without polars."""
+    try:
+        import polars as pl
+    except ImportError:
+        return None
+    import io
+
+    frame = pl.DataFrame({f"c{k}": np.asarray(a).astype(np.int64) for k, a in enumerate(arrays)})
+    buf = io.BytesIO()
+    frame.write_csv(buf, include_header=False, line_terminator="\n", separator=",")
+    return buf.getvalue()
 
 
 def _int_rows(arrays) -> bytes:
