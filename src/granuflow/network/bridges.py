@@ -103,14 +103,30 @@ def canonical_pairs(i: np.ndarray, j: np.ndarray, *extra: np.ndarray):
     a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
     n = int(b.max(initial=0)) + 1
     keep = a != b
-    key = (a * n + b)[keep]
+    key = _pair_key(a, b, n)[keep]
     # sort + neighbour test: numpy 2's hash-based np.unique is ~8x slower here
     order = np.argsort(key, kind="stable") if extra else None
     key = key[order] if extra else np.sort(key)
     first = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, bool)
     key = key[first]
-    out = (key // n, key % n)
+    out = _split_key(key, n)
     return out + tuple(np.asarray(e)[keep][order][first] for e in extra) if extra else out
+
+
+def _pair_key(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """One int64 per pair (a, b) of rows < n that sorts as (a, b) does: a * 2^32 + b (shifts, not
+    a product and a division) while n <= 2^31, else a * n + b."""
+    if n <= 2**31:
+        key = np.left_shift(a, 32, dtype=np.int64)
+        key |= b
+        return key
+    return a * n + b
+
+
+def _split_key(key: np.ndarray, n: int):
+    if n <= 2**31:
+        return key >> 32, key & 0xFFFFFFFF
+    return key // n, key % n
 
 
 def pairs_from_dump(frame: Frame, state: ParticleState):
@@ -127,6 +143,9 @@ def pairs_from_dump(frame: Frame, state: ParticleState):
 
 def size_classes(radius: np.ndarray, max_classes: int = 8) -> np.ndarray:
     """Class index per particle: one per distinct radius, or log-spaced bins if polydisperse."""
+    values = _few_distinct(radius, max_classes)
+    if values is not None:  # the same classes as np.unique's inverse, without sorting every radius
+        return np.searchsorted(values, radius) if len(values) > 1 else np.zeros(len(radius), np.intp)
     values, inverse = np.unique(radius, return_inverse=True)
     if len(values) <= max_classes:
         return inverse
@@ -134,13 +153,37 @@ def size_classes(radius: np.ndarray, max_classes: int = 8) -> np.ndarray:
     return np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, max_classes - 1)
 
 
+def _few_distinct(values: np.ndarray, limit: int) -> np.ndarray | None:
+    """The sorted distinct values if there are at most ``limit`` (and no NaN), else None."""
+    values = np.asarray(values)
+    if values.dtype.kind != "f" or not len(values):
+        return None
+    found = []
+    rest = values
+    while len(rest) and len(found) < limit:
+        v = rest.min()
+        if v != v:  # NaN
+            return None
+        found.append(v)
+        rest = rest[rest > v]
+    if len(rest):
+        return None
+    return np.array(found)
+
+
 def _tree_coordinates(state: ParticleState, reach: float):
     """Coordinates >= 0 and a boxsize: periodic axes wrap; others get room so nothing wraps."""
     box = state.box
-    x = box.wrap(state.x)
-    x = x - np.where(box.periodic_mask, box.lo, x.min(axis=0, initial=0.0) if len(x) else 0.0)
+    x = np.array(state.x, float, copy=True)
+    lo_hi = [(x[:, a].min(), x[:, a].max()) if len(x) else (0.0, 0.0) for a in range(3)]
+    for axis in np.flatnonzero(box.periodic_mask):  # Box.wrap, skipped where it changes nothing
+        if not (box.lo[axis] == 0.0 and lo_hi[axis][0] >= 0.0 and lo_hi[axis][1] < box.length[axis]):
+            x[:, axis] = box.lo[axis] + np.mod(x[:, axis] - box.lo[axis], box.length[axis])
+    offset = np.where(box.periodic_mask, box.lo, x.min(axis=0, initial=0.0) if len(x) else 0.0)
+    if np.any(offset != 0.0):
+        x -= offset
     size = np.where(box.periodic_mask, box.length, 2.0 * (x.max(axis=0, initial=0.0) + 2.0 * reach) + 1.0)
-    x = np.where(x >= size, 0.0, x)  # mod can round up to exactly the period
+    np.putmask(x, x >= size, 0.0)  # mod can round up to exactly the period
     periodic = box.periodic_mask
     if np.any(reach >= box.length[periodic]):
         raise ConfigError(f"a periodic box side ({box.length[periodic].min():g} m) is shorter than the largest "
@@ -187,28 +230,40 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
     x, size = _tree_coordinates(state, reach)
     members = [np.flatnonzero(cls == c) for c in range(n_cls)]
     periodic = state.box.periodic_mask
-    found_i, found_j = [], []
+    n = len(x)
+    keys = []  # pair keys (see _pair_key) of each class pair's (row, row) pairs
+
+    def add(pi, pj):
+        a, b = np.minimum(pi, pj), np.maximum(pi, pj)
+        keys.append(_pair_key(a.astype(np.int64, copy=False), b.astype(np.int64, copy=False), n)[a != b])
+
     if len(x) and np.all(4.0 * reach < state.box.length[periodic]):
         # open trees over the atoms plus periodic images of those within `reach` of a face:
         # ~1.5x faster than periodic trees (boxsize), and the same pairs (any image closer
         # than r <= reach to an atom in the box is among the images)
         images = [_periodic_images(x[m], m, size, periodic, reach) for m in members]
-        extended = [cKDTree(np.vstack([x[m], xi]), balanced_tree=False, compact_nodes=False)
-                    for m, (xi, _) in zip(members, images)]
-        rows = [np.r_[m, r] for m, (_, r) in zip(members, images)]
+        extended, rows = [], []
+        for m, (xi, ri) in zip(members, images):
+            pts = np.empty((len(m) + len(xi), 3))
+            np.take(x, m, axis=0, out=pts[:len(m)])
+            pts[len(m):] = xi
+            extended.append(cKDTree(pts, balanced_tree=False, compact_nodes=False))
+            rows.append(np.r_[m, ri])
         for a in range(n_cls):
             for b in range(a, n_cls):
                 r = model.max_sep_ratio * (rmax[a] + rmax[b])
                 if a == b:
                     p = extended[a].query_pairs(r, output_type="ndarray")
-                    p = p[p[:, 0] < len(members[a])]  # image-image pairs repeat atom-image ones
-                    found_i.append(rows[a][p[:, 0]])
-                    found_j.append(rows[a][p[:, 1]])
+                    pi, pj = p[:, 0], p[:, 1]
+                    atom = pi < len(members[a])  # image-image pairs repeat atom-image ones
+                    if not atom.all():
+                        pi, pj = pi[atom], pj[atom]
+                    del p
+                    add(rows[a].take(pi), rows[a].take(pj))
                 else:  # atoms and images of class a against the atoms of class b
                     tree_b = cKDTree(x[members[b]], balanced_tree=False, compact_nodes=False)
                     m = extended[a].sparse_distance_matrix(tree_b, r, output_type="ndarray")
-                    found_i.append(rows[a][m["i"]])
-                    found_j.append(members[b][m["j"]])
+                    add(rows[a][m["i"]], members[b][m["j"]])
     else:
         trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
         for a in range(n_cls):
@@ -220,11 +275,13 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
                 else:
                     m = trees[a].sparse_distance_matrix(trees[b], r, output_type="ndarray")
                     pi, pj = m["i"], m["j"]
-                found_i.append(members[a][pi])
-                found_j.append(members[b][pj])
-    if not found_i:
+                add(members[a][pi], members[b][pj])
+    if not keys:
         return np.empty(0, np.int64), np.empty(0, np.int64)
-    return canonical_pairs(np.concatenate(found_i), np.concatenate(found_j))
+    # the canonical_pairs of every pair found: sorted (min, max) rows, duplicates dropped
+    key = np.sort(np.concatenate(keys) if len(keys) > 1 else keys[0])
+    key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
+    return _split_key(key, n)
 
 
 # ---------------------------------------------------------------- forces
