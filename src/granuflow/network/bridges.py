@@ -238,12 +238,14 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
         keys.append(_pair_key(a.astype(np.int64, copy=False), b.astype(np.int64, copy=False), n)[a != b])
 
     if len(x) and np.all(4.0 * reach < state.box.length[periodic]):
-        # open trees over the atoms plus periodic images of those within `reach` of a face:
+        # open trees over the atoms plus periodic images of those within reach of a face:
         # ~1.5x faster than periodic trees (boxsize), and the same pairs (any image closer
-        # than r <= reach to an atom in the box is among the images)
-        images = [_periodic_images(x[m], m, size, periodic, reach) for m in members]
+        # than r to an atom in the box is among the images of atoms within r of a face).
+        # Class b's images reach r(b, b) >= r(a, b) for a <= b (classes ascend in radius): pairs
+        # of classes a < b are searched between the atoms and images of b and the atoms of a
         extended, rows = [], []
-        for m, (xi, ri) in zip(members, images):
+        for c, m in enumerate(members):
+            xi, ri = _periodic_images(x[m], m, size, periodic, model.max_sep_ratio * 2.0 * rmax[c])
             pts = np.empty((len(m) + len(xi), 3))
             np.take(x, m, axis=0, out=pts[:len(m)])
             pts[len(m):] = xi
@@ -256,14 +258,14 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
                     p = extended[a].query_pairs(r, output_type="ndarray")
                     pi, pj = p[:, 0], p[:, 1]
                     atom = pi < len(members[a])  # image-image pairs repeat atom-image ones
-                    if not atom.all():
-                        pi, pj = pi[atom], pj[atom]
-                    del p
-                    add(rows[a].take(pi), rows[a].take(pj))
-                else:  # atoms and images of class a against the atoms of class b
-                    tree_b = cKDTree(x[members[b]], balanced_tree=False, compact_nodes=False)
-                    m = extended[a].sparse_distance_matrix(tree_b, r, output_type="ndarray")
-                    add(rows[a][m["i"]], members[b][m["j"]])
+                else:  # atoms and images of class b against the atoms of class a
+                    p = extended[b].sparse_distance_matrix(extended[a], r, output_type="ndarray")
+                    pi, pj = p["i"], p["j"]
+                    atom = pj < len(members[a])
+                if not atom.all():
+                    pi, pj = pi[atom], pj[atom]
+                del p
+                add(rows[b].take(pi), rows[a].take(pj))  # (b, a) rows; a == b: the class itself
     else:
         trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
         for a in range(n_cls):

@@ -93,8 +93,13 @@ def morton_order(x: np.ndarray, bits: int = 10) -> np.ndarray:
             for shift, mask in ((16, 0x30000FF), (8, 0x300F00F), (4, 0x30C30C3), (2, 0x9249249)):
                 v = (v | (v << np.uint64(shift))) & np.uint64(mask)
             code |= v << np.uint64(axis)
-        if len(x) < 2**33:  # code < 2^30: code * n + row is unique, so a quicksort gives the stable order
-            return np.argsort(code * np.uint64(len(x)) + np.arange(len(x), dtype=np.uint64))
+        if len(x) < 2**34:  # code < 2^30: code * 2^34 + row is unique and sorts as (code, row), so a
+            # plain sort of the keys (not an argsort) gives the stable order in its low bits
+            key = code << np.uint64(34)
+            key |= np.arange(len(x), dtype=np.uint64)
+            key.sort()
+            key &= np.uint64(2**34 - 1)
+            return key.astype(np.int64)
         return np.argsort(code, kind="stable")
     code = np.zeros(len(x), np.uint64)
     for b in range(bits):
