@@ -96,19 +96,18 @@ def unwrap_periodic(x, labels, box, radius):
 
 
 def _unwrap_cut(col, spans, rows, lab, cr, sizes, rmax, lo, period):
-    """The largest-gap cut of granules (rows grouped by granule ``lab``, coordinates ``cr``):
-    writes the unwrapped coordinates into col[rows] and ORs the spanning flag into spans."""
+    """The largest-gap cut of granules (rows grouped by granule, ``lab`` non-decreasing,
+    coordinates ``cr``): writes the unwrapped coordinates into col[rows] and ORs the
+    spanning flag into spans."""
     starts = np.r_[0, np.cumsum(sizes)[:-1]]
     last = starts + sizes - 1
-    group = np.repeat(np.arange(len(starts)), sizes)
-    idx = np.arange(len(cr))
     # order by (granule, coordinate): the order among equal coordinates does not change
-    # any gap. One quicksort on granule * 2 + coordinate fraction; where rounding could not
-    # tell two coordinates of a granule apart, the exact two-pass sort takes over.
+    # any gap. One quicksort on granule * 2 + coordinate fraction (the labels stay in
+    # order, so lab is also the sorted label sequence); where rounding could not tell two
+    # coordinates of a granule apart, the exact two-pass sort takes over.
     order = np.argsort(lab * 2.0 + (cr - lo) / period)
     cs = cr[order]
-    ls = lab[order]
-    if not np.all((cs[1:] >= cs[:-1]) | (ls[1:] != ls[:-1])):
+    if not np.all((cs[1:] >= cs[:-1]) | (lab[1:] != lab[:-1])):
         oc = np.argsort(cr)
         order = oc[np.argsort(lab[oc], kind="stable")]
         cs = cr[order]
@@ -116,8 +115,14 @@ def _unwrap_cut(col, spans, rows, lab, cr, sizes, rmax, lo, period):
     gap[:-1] = cs[1:] - cs[:-1]
     gap[last] = cs[starts] + period - cs[last]  # the wrap-around gap sits on each group's last element
     biggest = np.maximum.reduceat(gap, starts)
-    cut = np.minimum.reduceat(np.where(gap == biggest[group], idx, len(cs)), starts)
-    shift = (idx <= cut[group]) & (cut[group] != last[group])
+    # the first position of each group's biggest gap; the group's rows up to it move by a period
+    hits = np.flatnonzero(gap == np.repeat(biggest, sizes))
+    cut = hits[np.searchsorted(hits, starts)]
+    moved = cut != last
+    step = np.zeros(len(cs) + 1, np.int8)
+    step[starts[moved]] = 1
+    step[cut[moved] + 1] -= 1
+    shift = np.cumsum(step[:-1], dtype=np.int8).view(bool)
     col[rows[order]] = cs + period * shift
     spans[lab[starts]] |= biggest < 2.2 * rmax
 
