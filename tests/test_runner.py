@@ -40,27 +40,20 @@ def _assert_failed_cleanly(deck):
     assert json.loads((deck / "run.failed.json").read_text())["reason"]
 
 
-def test_timestep_check_failure_quotes_the_log(smoke_study, tmp_path):
+@pytest.mark.parametrize("pattern, replacement, expect", [
+    # a timestep far above the Rayleigh limit: LIGGGHTS's own check stops the run
+    (r"^timestep\s+\S+", "timestep        8.0e-5",
+     r"(?s)fill run in .* failed: LIGGGHTS reported an error.*"
+     r"log: ERROR: Fix check/timestep/gran .*time-step is .*% of rayleigh time"),
+    # no wall: the bed falls out of the box
+    (r"^fix\s+walls .*$", "", r"log: ERROR: Lost atoms"),
+    # a typo in the deck: non-zero exit, the offending line quoted
+    (r"^run\s+1$", "run 1\nfoo_bar 1 2 3", r"log: ERROR: Unknown command: foo_bar 1 2 3"),
+], ids=["timestep-check", "lost-atoms", "unknown-command"])
+def test_engine_failure_quotes_the_log_and_leaves_nothing(smoke_study, tmp_path, pattern, replacement, expect):
     deck = _deck(smoke_study, tmp_path)
-    _edit(deck, r"^timestep\s+\S+", "timestep        8.0e-5")
-    with pytest.raises(EngineError, match=r"(?s)fill run in .* failed: LIGGGHTS reported an error.*"
-                                          r"log: ERROR: Fix check/timestep/gran .*time-step is .*% of rayleigh time"):
-        run(deck)
-    _assert_failed_cleanly(deck)
-
-
-def test_lost_atoms_stop_the_run(smoke_study, tmp_path):
-    deck = _deck(smoke_study, tmp_path)
-    _edit(deck, r"^fix\s+walls .*$", "")  # no wall: the bed falls out of the box
-    with pytest.raises(EngineError, match=r"log: ERROR: Lost atoms"):
-        run(deck)
-    _assert_failed_cleanly(deck)
-
-
-def test_unknown_command_and_nonzero_exit(smoke_study, tmp_path):
-    deck = _deck(smoke_study, tmp_path)
-    _edit(deck, r"^run\s+1$", "run 1\nfoo_bar 1 2 3")
-    with pytest.raises(EngineError, match=r"log: ERROR: Unknown command: foo_bar 1 2 3"):
+    _edit(deck, pattern, replacement)
+    with pytest.raises(EngineError, match=expect):
         run(deck)
     _assert_failed_cleanly(deck)
 
