@@ -21,6 +21,8 @@ def frame_options(fn):
     @click.option("--pair-keywords", default=" ".join(DEFAULT_PAIR_KEYWORDS),
                   help="Keywords of the compute pair/gran/local that wrote --pairs (decodes c_ID[k]).")
     @click.option("--frame", type=int, default=-1, help="Frame index in ATOMS (-1 = last).")
+    @click.option("--density", type=float, default=None,
+                  help="Solid density [kg/m^3] for dumps without a mass column.")
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         return fn(*args, **kwargs)
@@ -49,11 +51,11 @@ def model_options(fn):
     return wrapper
 
 
-def _network(atoms, pairs, pair_keywords, frame, model):
+def _network(atoms, pairs, pair_keywords, frame, density, model):
     from ..network.bridges import network_from_state
     from ..network.pipeline import load_frame
 
-    state, pair_frame = load_frame(atoms, pairs, frame, pair_keywords)
+    state, pair_frame = load_frame(atoms, pairs, frame, pair_keywords, density)
     return state, network_from_state(state, model, pair_frame)
 
 
@@ -62,12 +64,12 @@ def _network(atoms, pairs, pair_keywords, frame, model):
 @frame_options
 @model_options
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="edges.csv to write (+ .json provenance).")
-def bridges(atoms, pairs, pair_keywords, frame, model, out):
+def bridges(atoms, pairs, pair_keywords, frame, density, model, out):
     """Liquid-bridge network of one ATOMS frame: edges.csv with id_i,id_j,gap [m],
     f_cap,f_visc_n,f_visc_t,f_bridge [N] (f_bridge = |F_cap + F_visc|)."""
     from ..network.pipeline import write_edges
 
-    state, net = _network(atoms, pairs, pair_keywords, frame, model)
+    state, net = _network(atoms, pairs, pair_keywords, frame, density, model)
     write_edges(net, out, {"atoms": atoms, "pairs": pairs}, model, "pair dump" if pairs else "kd-tree")
     click.echo(f"{len(net)} bridges among {len(state)} particles (step {state.timestep}) -> {out}")
 
@@ -89,14 +91,14 @@ def bridges(atoms, pairs, pair_keywords, frame, model, out):
 @click.option("--plot/--no-plot", default=True, help="Write gsd.png.")
 @click.option("--vtk/--no-vtk", default=False, help="Write granules.vtk (particles coloured by granule).")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Output directory.")
-def granules(atoms, pairs, pair_keywords, frame, model, method, zeta, resolution, seed, n_seeds, backend,
+def granules(atoms, pairs, pair_keywords, frame, density, model, method, zeta, resolution, seed, n_seeds, backend,
              iterations, seed_type, fine_diameter, plot, vtk, out):
     """Granules of one ATOMS frame: labels.csv, granules.csv, gsd.csv, gsd_sieve.csv, summary.json
     (+ gsd.png, granules.vtk) in OUT."""
     from ..network.pipeline import find_granules, write_granules
     from ..report import plot_gsd, write_vtk
 
-    state, net = _network(atoms, pairs, pair_keywords, frame, model)
+    state, net = _network(atoms, pairs, pair_keywords, frame, density, model)
     args = {"zeta": zeta} if method == "component" else {
         "resolution": resolution, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
     result = find_granules(state, net, method, seed_type, fine_diameter, **args)

@@ -83,7 +83,7 @@ def cluster_passing_bound(data: GranularData, liquid: np.ndarray, *, period: flo
     cluster fits in its axis-aligned bounding box, and a box passes a square
     aperture as wide as its middle side, so max over clusters of the middle
     side bounds every granule's sieve size. A cluster that wraps the periodic
-    axis gets that axis's full period (plus a diameter), i.e. no useful bound.
+    axis becomes an endless rod once the slab is tiled: no bound (inf), so no sieve is skipped.
     """
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
@@ -98,6 +98,7 @@ def cluster_passing_bound(data: GranularData, liquid: np.ndarray, *, period: flo
     big = 10.0 * (pos.max() + 1.0)
     box = np.array([big, big, period])
     pos[:, 2] = np.mod(data.x[:, 2] - data.box[2, 0], period)
+    pos[pos[:, 2] >= period, 2] = 0.0  # np.mod can return the period itself; cKDTree refuses it
     reach = 2 * r.max() + max((max_sep_ratio - 1.0) * 2 * r.max(), 0.0)
     tree = cKDTree(pos, boxsize=box)
     pairs = tree.query_pairs(reach, output_type="ndarray")
@@ -124,8 +125,8 @@ def cluster_passing_bound(data: GranularData, liquid: np.ndarray, *, period: flo
         ext_y = (data.x[members, 1] + rm).max() - (data.x[members, 1] - rm).min()
         zc = np.sort(pos[members, 2])
         gaps = np.diff(np.concatenate([zc, [zc[0] + period]]))
+        if gaps.max() < 2 * rm.max():  # wraps the periodic axis: an endless rod on the sieve
+            return np.inf
         ext_z = period - gaps.max() + 2 * rm.max()
-        if gaps.max() < 2 * rm.max():  # wraps the periodic axis: no finite bound along z
-            ext_z = np.inf
         best = max(best, float(np.sort([ext_x, ext_y, ext_z])[1]))
     return best

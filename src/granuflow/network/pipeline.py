@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..dump import DEFAULT_PAIR_KEYWORDS, AtomDumpReader, Frame, PairDumpReader, state_from_frame
+from ..errors import DumpError
 from ..gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask, sieve_gsd
 from ..state import ParticleState
 from ..tables import provenance, write_csv, write_json
@@ -20,7 +21,11 @@ def load_frame(atoms: str | Path, pairs: str | Path | None = None, frame: int = 
                pair_keywords=DEFAULT_PAIR_KEYWORDS, density: float | None = None
                ) -> tuple[ParticleState, Frame | None]:
     """The atom state of frame ``frame`` and, if a pair dump is given, its frame at the same step."""
-    state = state_from_frame(AtomDumpReader(atoms)[frame], density)
+    atom_frame = AtomDumpReader(atoms)[frame]
+    if not atom_frame.has("liquid"):
+        raise DumpError(f"{atoms}: frame {atom_frame.index} has no liquid column (f_surfaceLiquidContent[0]); "
+                        "without it no bridge can form: dump it with the atoms")
+    state = state_from_frame(atom_frame, density)
     pair_frame = PairDumpReader(pairs, pair_keywords).frame_at_step(state.timestep) if pairs else None
     return state, pair_frame
 
@@ -80,7 +85,8 @@ def find_granules(state: ParticleState, net: BridgeNetwork, method: str, seed_ty
     """Granules by ``method`` (see granules.detect), their table, and d_f."""
     part = detect(net, method, positions=state.x, mass=state.mass, **detect_args)
     table = granule_table(state, part.labels, seed_mask(state, seed_type))
-    return GranuleResult(state, net, part, table, fine_diameter or fine_diameter_mm(state))
+    d_f = fine_diameter * 1e3 if fine_diameter else fine_diameter_mm(state)  # fine_diameter is in m
+    return GranuleResult(state, net, part, table, d_f)
 
 
 def write_granules(result: GranuleResult, out: str | Path, inputs: dict, parameters: dict) -> dict[str, Path]:
