@@ -124,8 +124,10 @@ def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
     assert proc.returncode != 0 and "interrupted" in err
     assert not (deck / "run.complete.json").exists()
     assert not (deck / "post" / "final.atoms").exists()
+    # a restart cut short by the kill, newer than anything the log confirms, is not resumed from
+    (deck / "restart" / "granulate.99800.restart").write_bytes(b"truncated")
     record = run(deck)
-    assert record["resumed_from_step"] >= 4000
+    assert 4000 <= record["resumed_from_step"] <= smoke_study.granulate_steps()
     assert record["steps"] == smoke_study.granulate_steps() + 1
     assert (deck / "post" / "final.liquid").exists() and (deck / "post" / "start.atoms").exists()
     # a complete run is not repeated

@@ -31,11 +31,12 @@ SCREEN = "screen.txt"
 _RESTART = re.compile(r"\.(\d+)\.restart$")
 
 
-def latest_restart(run_dir: Path) -> tuple[Path, int] | None:
+def latest_restart(run_dir: Path, upto: int | None = None) -> tuple[Path, int] | None:
+    """The newest restart file (at most step `upto`)."""
     found = []
     for p in (run_dir / "restart").glob("*.restart"):
         m = _RESTART.search(p.name)
-        if m and p.stat().st_size > 0:
+        if m and p.stat().st_size > 0 and (upto is None or int(m.group(1)) <= upto):
             found.append((int(m.group(1)), p))
     if not found:
         return None
@@ -126,7 +127,11 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
         raise DeckError(f"cannot write into {run_dir}; fix its permissions or render the deck elsewhere")
 
     keeps = plan.get("resume_keeps", [])
-    resume = latest_restart(run_dir) if plan.get("resumable") and not (fresh or force) else None
+    # A restart file is complete once the log shows a later thermo line (LIGGGHTS writes restarts
+    # before thermo output): one cut short by a kill mid-write is never resumed from.
+    previous = LogWatcher(run_dir / LOG).poll().last.get("Step") if (run_dir / LOG).exists() else None
+    upto = int(previous) if previous is not None else None
+    resume = latest_restart(run_dir, upto) if plan.get("resumable") and not (fresh or force) else None
     if resume and not all((run_dir / k).exists() for k in keeps):
         log.warning("%s: restart files found but %s missing; starting over", run_dir, ", ".join(keeps))
         resume = None
