@@ -23,6 +23,10 @@ def test_report_of_a_results_tree(tmp_path):
         for frame in ("final", "start"):
             _write(res / f"granules/{frame}/leiden_1/{pt}/gsd.csv", [0.5, 1.5, 3.0], [0.1, 0.5, 1.0], "leiden", "gamma=1")
             _write(res / f"granules/{frame}/component_0.6/{pt}/gsd.csv", [0.5, 9.0], [0.2, 1.0], "component", "zeta=0.6")
+    from granuflow.tables import write_csv
+
+    write_csv(res / "granules/final/leiden_1/f0.04_L0.12/granules.csv",
+              {"granule": np.array([0, 1]), "mass": np.array([3.0, 1.0]), "spans_period": np.array([1, 0])})
     table, figs = comparison.report(res, tmp_path / "out")
     t = read_csv(table)
     assert len(t["method"]) == 2 * (1 + 2 * 2)
@@ -31,6 +35,8 @@ def test_report_of_a_results_tree(tmp_path):
     # component puts 80 % in one 9 mm granule; the sieve passes everything at 4 mm
     assert t["ks_vs_sieve"][row][0] == pytest.approx(0.8)
     assert np.isnan(t["ks_vs_sieve"][t["method"] == "sieve"]).all()
+    leiden = (t["method"] == "leiden") & (t["frame"] == "final") & (t["liquid"] == 0.12)
+    assert t["spanning_mass_fraction"][leiden][0] == 0.75
     names = {p.name for p in figs}
     assert {"methods_f0.04_L0.12.png", "leiden_1_liquid_f0.04.png", "control_leiden_1_f0.04_L0.3.png"} <= names
     assert all(p.stat().st_size > 5000 for p in figs)

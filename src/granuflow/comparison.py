@@ -16,7 +16,7 @@ import numpy as np
 from .errors import GranuflowError
 from .gsd import GSD, distances, read_gsd_csv
 from .report import plot_gsd
-from .tables import write_csv
+from .tables import read_csv, write_csv
 
 _NETWORK = re.compile(r"granules/(?P<frame>start|final)/(?P<method>component|leiden)_(?P<param>[^/]+)/"
                       r"f(?P<fill>[0-9.]+)_L(?P<liquid>[0-9.]+)/gsd\.csv$")
@@ -34,6 +34,7 @@ class Curve:
     gsd: GSD
     fine_diameter_mm: float
     binned: GSD | None = None  # on the sieve series (gsd_sieve.csv), to compare like with like
+    spanning: float = float("nan")  # mass fraction in granules that wrap the periodic slab (lower-bound sizes)
 
     @property
     def on_sieves(self) -> GSD:
@@ -43,6 +44,15 @@ class Curve:
     def label(self) -> str:
         knob = f" {_SYMBOL[self.method]}={self.param}" if self.method in _SYMBOL else ""
         return f"{self.method}{knob}"
+
+
+def _spanning(granules_csv: Path) -> float:
+    if not granules_csv.exists():
+        return float("nan")
+    t = read_csv(granules_csv)
+    if "spans_period" not in t or not len(t["mass"]):
+        return float("nan")
+    return float(np.sum(t["mass"][t["spans_period"] > 0]) / np.sum(t["mass"]))
 
 
 def collect(results: Path) -> list[Curve]:
@@ -56,7 +66,7 @@ def collect(results: Path) -> list[Curve]:
             binned_path = path.with_name("gsd_sieve.csv")
             binned = read_gsd_csv(binned_path)[1] if binned_path.exists() else None
             curves.append(Curve(m["method"], m["param"], m["frame"], float(m["fill"]), float(m["liquid"]), gsd, d_f,
-                                binned))
+                                binned, _spanning(path.with_name("granules.csv"))))
             continue
         m = _SIEVE.search(rel)
         if m:
@@ -68,8 +78,9 @@ def collect(results: Path) -> list[Curve]:
 
 
 def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
-    """One row per curve: quantiles, and KS / W1(log size) against the sieve at the same point
-    (network GSDs binned on the sieve series first)."""
+    """One row per curve: quantiles, KS / W1(log size) against the sieve at the same point
+    (network GSDs binned on the sieve series first), and the mass fraction whose size is only a
+    lower bound because its granule wraps the periodic slab."""
     sieve = {(c.fill, c.liquid): c.gsd for c in curves if c.method == "sieve"}
     rows = []
     for c in curves:
@@ -77,9 +88,9 @@ def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
         d = distances(c.on_sieves, ref) if ref is not None and c.method != "sieve" else {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
         rows.append((c.method, c.param, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
-                     d["ks"], d["w1_log"]))
+                     d["ks"], d["w1_log"], c.spanning))
     names = ["method", "param", "frame", "fill", "liquid", "d10_mm", "d50_mm", "d90_mm", "ks_vs_sieve",
-             "w1_log_vs_sieve"]
+             "w1_log_vs_sieve", "spanning_mass_fraction"]
     cols = list(zip(*rows))
     return {n: np.array(v) for n, v in zip(names, cols)}
 
