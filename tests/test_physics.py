@@ -85,3 +85,17 @@ def test_bridge_forces_pair_geometry():
 def test_froude_numbers():
     assert physics.drum_froude(0.1, 36) == pytest.approx(0.0725, rel=1e-3)  # study: Fr ~ 0.07
     assert physics.sieve_froude(0.01, math.sqrt(1.5 * 9.81 / 0.01) / (2 * math.pi)) == pytest.approx(1.5)
+
+
+def test_hertz_by_hand():
+    y_eff = physics.effective_youngs_modulus(5.7e6, 0.3)
+    assert y_eff == pytest.approx(5.7e6 / (2 * 0.91))  # two bodies of the same material
+    r_eff = physics.effective_radius(0.25e-3, 1e-3)
+    assert physics.hertz_normal_force(1e-6, r_eff, y_eff) == pytest.approx(4 / 3 * y_eff * math.sqrt(r_eff * 1e-6) * 1e-6)
+    assert physics.hertz_normal_force(-1e-6, r_eff, y_eff) == 0.0
+    beta = physics.restitution_damping_factor(0.2)
+    assert beta == pytest.approx(math.log(0.2) / math.sqrt(math.log(0.2) ** 2 + math.pi**2))
+    m_eff = 2900 * 4 / 3 * math.pi * 0.25e-3**3 / 2
+    t = physics.hertz_contact_time(0.125e-3, m_eff, y_eff, 0.1)
+    assert t == pytest.approx(2.868 * (m_eff**2 / (0.125e-3 * y_eff**2 * 0.1)) ** 0.2)
+    assert physics.sieve_angular_frequency(1.5, 1e-3) == pytest.approx(121.30539971, rel=1e-9)

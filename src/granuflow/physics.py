@@ -290,3 +290,8 @@ def drum_froude(diameter, rpm, g=9.81):
 def sieve_froude(amplitude, frequency, g=9.81):
     """Fr_s = A omega^2 / g with omega = 2 pi frequency."""
     return np.asarray(amplitude) * (2.0 * np.pi * np.asarray(frequency)) ** 2 / g
+
+
+def sieve_angular_frequency(froude, amplitude, g=9.81):
+    """omega = sqrt(Fr_s g / A): the shaking that gives sieving Froude number Fr_s at amplitude A."""
+    return np.sqrt(np.asarray(froude) * g / np.asarray(amplitude))

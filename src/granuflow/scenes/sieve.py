@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import physics
 from ..config import Study
 from ..datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
 from ..errors import DeckError
@@ -27,9 +28,10 @@ G = 9.81
 def shaking(cfg: dict) -> dict:
     """Amplitude, angular frequency and derived values for Fr_s = A omega^2 / g."""
     a = cfg["amplitude"]
-    omega = math.sqrt(cfg["froude"] * G / a)
-    return {"amplitude": a, "omega": omega, "period": 2 * math.pi / omega, "frequency": omega / (2 * math.pi),
-            "accel": a * omega**2, "v0": a * omega, "froude": a * omega**2 / G}
+    omega = float(physics.sieve_angular_frequency(cfg["froude"], a, G))
+    frequency = omega / (2 * math.pi)
+    return {"amplitude": a, "omega": omega, "period": 1 / frequency, "frequency": frequency,
+            "accel": a * omega**2, "v0": a * omega, "froude": float(physics.sieve_froude(a, frequency, G))}
 
 
 def choose_apertures(cfg: dict, bound: float | None) -> tuple[list[float], list[float]]:
