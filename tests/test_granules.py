@@ -102,3 +102,31 @@ def test_unknown_method_and_backend():
         detect(net, "louvain")
     with pytest.raises(ConfigError, match="Leiden backend 'nx' unknown"):
         detect(net, "leiden", backend="nx")
+
+
+def test_reported_modularity_is_igraphs_modularity_of_the_labels():
+    import igraph
+
+    net, _ = planted_groups(n_groups=5, size=9, bridges=4, seed=2)
+    for gamma in (0.5, 1.0, 2.0):
+        p = leiden_granules(net, resolution=gamma, seed=1)
+        g = igraph.Graph(n=net.n_particles, edges=np.c_[net.i, net.j].tolist())
+        expected = g.modularity(p.labels.tolist(), weights=net.weight.tolist(), resolution=gamma)
+        assert p.info["modularity"] == pytest.approx(expected, rel=1e-12, abs=1e-14)
+
+
+def test_iteration_setting_auto_and_explicit(monkeypatch):
+    from granuflow.network import granules
+
+    net, truth = planted_groups()
+    assert granules.resolve_iterations("auto", 10) == 2
+    assert granules.resolve_iterations("auto", granules.AUTO_ONE_ITERATION_EDGES + 1) == 1
+    assert granules.resolve_iterations(-1, 10) == -1 and granules.resolve_iterations("3", 10) == 3
+    for bad in (0, -2, "two", 1.5):
+        with pytest.raises(ConfigError, match=f"Leiden iterations '{bad}' not allowed; allowed: auto"):
+            granules.resolve_iterations(bad, 10)
+    p = leiden_granules(net, seed=3)
+    assert p.info["n_iterations"] == 2 and p.info["iterations_setting"] == "auto"
+    monkeypatch.setattr(granules, "AUTO_ONE_ITERATION_EDGES", 10)  # this graph now counts as large
+    p = leiden_granules(net, seed=3)
+    assert p.info["n_iterations"] == 1 and same_partition(p.labels, truth)

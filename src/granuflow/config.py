@@ -102,7 +102,9 @@ def _describe(error: jsonschema.ValidationError) -> str:
         "minItems": "at least {v} item(s)",
         "uniqueItems": "no repeated values",
     }
-    if kw == "enum":
+    if "allowed" in node:
+        allowed = node["allowed"].replace("\\|", "|")
+    elif kw == "enum":
         allowed = "one of " + ", ".join(map(str, val))
     elif kw in templates:
         allowed = templates[kw].format(v=val, u=unit)

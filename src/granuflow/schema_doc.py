@@ -6,6 +6,8 @@ from .config import load_schema
 
 
 def _range(node: dict) -> str:
+    if "allowed" in node:
+        return node["allowed"]
     if "enum" in node:
         return " \\| ".join(map(str, node["enum"]))
     parts = []

@@ -11,7 +11,8 @@ rule detect_granules:
         out=lambda w: f"{RESULTS}/granules/{w.frame}/{w.method}_{w.param}/f{w.fill}_L{w.liquid}",
         knob=lambda w: f"--zeta {w.param}" if w.method == "component" else (
             f"--resolution {w.param} --n-seeds {STUDY['analysis']['leiden_seeds']}"
-            f" --backend {STUDY['analysis']['leiden_backend']}"),
+            f" --backend {STUDY['analysis']['leiden_backend']}"
+            f" --iterations {STUDY['analysis']['leiden_iterations']}"),
         model=model_flags(),
         seed=STUDY["seed"],
     shell:

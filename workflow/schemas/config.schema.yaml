@@ -292,6 +292,18 @@ properties:
         enum: [igraph, leidenalg]
         default: igraph
         unit: "-"
+      leiden_iterations:
+        description: >
+          Leiden iterations: `auto` = 2, or 1 for graphs of more than 1e6 bridges (there the second
+          iteration costs ~2 s and moved the GSD less than a change of seed; `granuflow bench leiden`,
+          README); -1 = until stable.
+        anyOf:
+          - {enum: [auto]}
+          - {type: integer, minimum: 1}
+          - {const: -1}
+        allowed: "auto \\| -1 \\| >= 1"
+        default: auto
+        unit: "-"
 
   engine:
     description: How LIGGGHTS is launched.

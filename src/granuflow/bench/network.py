@@ -156,7 +156,7 @@ def _analyse_once(atoms, pairs, model, seed, work) -> tuple[list, dict]:
     del i, j, gap
     with timer.stage("component granules (zeta 0.6)"):
         comp = detect(net, "component", zeta=0.6, mass=state.mass)
-    with timer.stage("Leiden granules (modularity, gamma 1, 2 it., Morton order)"):
+    with timer.stage("Leiden granules (modularity, gamma 1, iterations auto, Morton order)"):
         leiden = detect(net, "leiden", resolution=1.0, seed=seed, positions=state.x, mass=state.mass)
     with timer.stage("granule tables + GSDs (both methods)"):
         seeds, d_f = seed_mask(state), fine_diameter_mm(state)
@@ -168,7 +168,7 @@ def _analyse_once(atoms, pairs, model, seed, work) -> tuple[list, dict]:
         for name, res in results.items():
             write_granules(res, work / name, {"atoms": atoms}, {"method": name})
     facts = {"n": len(state), "n_edges": len(net), "component": comp.n_granules, "leiden": leiden.n_granules,
-             "modularity": leiden.info["modularity"]}
+             "modularity": leiden.info["modularity"], "iterations": leiden.info["n_iterations"]}
     return timer.rows, facts
 
 
@@ -226,8 +226,8 @@ def _format(requested, facts, rows, n_passes, load_before, out) -> str:
              "",
              f"minimum time over {n_passes} pass(es); load average before: {load_before}, after: "
              f"{_load_average()} (2 cores shared)",
-             f"component: {facts['component']} granules; Leiden: {facts['leiden']} granules, "
-             f"Q = {facts['modularity']:.4f}",
+             f"component: {facts['component']} granules; Leiden ({facts['iterations']} iteration(s)): "
+             f"{facts['leiden']} granules, Q = {facts['modularity']:.4f}",
              "",
              "| stage | time [s] | peak RSS [MB] |", "|---|---:|---:|"]
     lines += [f"| {name} | {t:.2f} | {m:.0f} |" for name, t, m in rows]

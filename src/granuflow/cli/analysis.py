@@ -84,7 +84,8 @@ def bridges(atoms, pairs, pair_keywords, frame, density, model, out):
 @click.option("--seed", type=int, default=0, help="leiden: random seed (first of --n-seeds).")
 @click.option("--n-seeds", type=int, default=1, help="leiden: seeds to run; >1 gives a consensus + NMI.")
 @click.option("--backend", type=click.Choice(["igraph", "leidenalg"]), default="igraph", help="leiden implementation.")
-@click.option("--iterations", type=int, default=2, help="leiden: iterations (-1 = until stable).")
+@click.option("--iterations", default="auto", show_default=True,
+              help="leiden: iterations; -1 = until stable; auto = 2, or 1 above 1e6 bridges (see README).")
 @click.option("--seed-type", type=int, default=None,
               help="Atom type of the seed particles (default: larger size class).")
 @click.option("--fine-diameter", type=float, default=None, help="d_f for s/d_f [m] (default: smallest diameter).")
@@ -98,6 +99,10 @@ def granules(atoms, pairs, pair_keywords, frame, density, model, method, zeta, r
     from ..network.pipeline import find_granules, write_granules
     from ..report import plot_gsd, write_vtk
 
+    if method == "leiden":
+        from ..network.granules import resolve_iterations
+
+        resolve_iterations(iterations, 0)  # a bad value fails before the dumps are read
     state, net = _network(atoms, pairs, pair_keywords, frame, density, model)
     args = {"zeta": zeta} if method == "component" else {
         "resolution": resolution, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
@@ -157,3 +162,28 @@ def bench_network(particles, seed, with_pairs, repeat, workdir, out):
 
     table = run_benchmark(particles, seed=seed, with_pairs=with_pairs, workdir=workdir, out=out, repeat=repeat)
     click.echo(table)
+
+
+@bench.command("leiden")
+@click.option("--atoms", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="Atom dump to analyse (last frame); default: the synthetic packing of bench network.")
+@click.option("--pairs", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="Its pair dump (default: pairs from the atom state).")
+@click.option("--particles", type=int, default=100_000, help="Synthetic packing size (without --atoms).")
+@click.option("--iterations", default="1,2,-1", show_default=True,
+              help="Iteration counts, comma-separated; the last is the reference (-1 = until stable).")
+@click.option("--seeds", "n_seeds", type=int, default=4, show_default=True, help="Leiden seeds per count (>= 2).")
+@click.option("--resolution", type=float, default=1.0, show_default=True, help="Modularity resolution gamma.")
+@click.option("--seed", type=int, default=0, help="First Leiden seed (and the packing's seed).")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write the table here.")
+def bench_leiden(atoms, pairs, particles, iterations, n_seeds, resolution, seed, out):
+    """Leiden run time against GSD error per iteration count (error vs the seed-to-seed noise)."""
+    from ..bench.leiden import run_benchmark
+
+    try:
+        counts = tuple(int(v) for v in iterations.split(","))
+    except ValueError:
+        raise click.BadParameter(f"'{iterations}' is not a comma-separated list of integers", param_hint="--iterations")
+    if n_seeds < 2:
+        raise click.BadParameter(f"{n_seeds} < 2: the noise floor needs two seeds", param_hint="--seeds")
+    click.echo(run_benchmark(counts, n_seeds, resolution, atoms, pairs, particles, seed, out))

@@ -19,6 +19,26 @@ from .bridges import BridgeNetwork
 
 BACKENDS = ("igraph", "leidenalg")
 
+#: ``n_iterations="auto"``: 2 Leiden iterations (leidenalg's default), 1 above this many bridges.
+#: Measured (``granuflow bench leiden``, README): at 1e6 particles the second iteration costs ~2 s
+#: (of a 12 s analysis) and moves the GSD less than changing the seed does; on the study's beds
+#: (1e4 particles) it costs milliseconds and cuts the seed-to-seed scatter by a quarter.
+AUTO_ONE_ITERATION_EDGES = 1_000_000
+
+
+def resolve_iterations(n_iterations, n_edges: int) -> int:
+    """The Leiden iteration count for a setting (an int, or "auto") on a graph of n_edges."""
+    if n_iterations == "auto":
+        return 1 if n_edges > AUTO_ONE_ITERATION_EDGES else 2
+    try:
+        value = int(n_iterations)
+    except (TypeError, ValueError):
+        value = 0
+    if value < -1 or value == 0 or str(value) != str(n_iterations).strip():
+        raise ConfigError(f"Leiden iterations '{n_iterations}' not allowed; allowed: auto, -1 (until stable) "
+                          "or an integer >= 1")
+    return value
+
 
 @dataclass
 class Partition:
@@ -109,7 +129,7 @@ def morton_order(x: np.ndarray, bits: int = 10) -> np.ndarray:
 
 
 def _igraph(n, i, j):
-    import igraph
+    import igraph  # imported late: it takes ~0.7 s (it loads matplotlib)
 
     g = igraph.Graph(n=n)
     # a zip of Python ints: the fastest edge input of the (limited-API) igraph wheels, ~2x
@@ -120,7 +140,8 @@ def _igraph(n, i, j):
 
 def leiden_labels(n, i, j, weight, resolution=1.0, seed=0, backend="igraph", n_iterations=2):
     """Modularity communities (the study's Eq. with P_ij = k_i k_j / 2m and resolution gamma)
-    by Leiden; returns (labels, modularity). Deterministic for a given seed."""
+    by Leiden (``n_iterations`` an int, see resolve_iterations); returns (labels, modularity).
+    Deterministic for a given seed."""
     if backend not in BACKENDS:
         raise ConfigError(f"Leiden backend '{backend}' unknown; use one of {', '.join(BACKENDS)}")
     if resolution <= 0:
@@ -128,23 +149,27 @@ def leiden_labels(n, i, j, weight, resolution=1.0, seed=0, backend="igraph", n_i
     g = _igraph(n, i, j)
     w = np.asarray(weight, float).tolist()
     if backend == "igraph":
-        random.seed(seed)  # igraph's community_leiden takes no seed: it draws from Python's random
-        part = g.community_leiden(objective_function="modularity", weights=w, resolution=resolution,
-                                  n_iterations=n_iterations)
-        labels = np.asarray(part.membership)
-    else:
-        import leidenalg
+        import igraph
 
-        part = leidenalg.find_partition(g, leidenalg.RBConfigurationVertexPartition, weights=w,
-                                        resolution_parameter=resolution, seed=seed, n_iterations=n_iterations)
-        labels = np.asarray(part.membership)
+        random.seed(seed)  # igraph's community_leiden takes no seed: it draws from Python's random
+        # the C call returns its quality: with normalize_resolution it is the modularity (checked
+        # against Graph.modularity in the tests), so it need not be computed again
+        membership, quality = igraph.GraphBase.community_leiden(
+            g, edge_weights=w, resolution=resolution, normalize_resolution=True, n_iterations=n_iterations)
+        return np.asarray(membership), float(quality) if len(w) else 0.0
+    import leidenalg
+
+    part = leidenalg.find_partition(g, leidenalg.RBConfigurationVertexPartition, weights=w,
+                                    resolution_parameter=resolution, seed=seed, n_iterations=n_iterations)
+    labels = np.asarray(part.membership)
     quality = g.modularity(labels.tolist(), weights=w, resolution=resolution) if len(w) else 0.0
     return labels, float(quality)
 
 
 def leiden_granules(net: BridgeNetwork, resolution: float = 1.0, seed: int = 0, backend: str = "igraph",
-                    n_iterations: int = 2, positions: np.ndarray | None = None, mass=None) -> Partition:
+                    n_iterations="auto", positions: np.ndarray | None = None, mass=None) -> Partition:
     """Leiden communities on the weighted bridge graph; ``positions`` enable Morton renumbering."""
+    setting, n_iterations = n_iterations, resolve_iterations(n_iterations, len(net))
     n = net.n_particles
     if positions is not None:
         order = morton_order(positions)
@@ -157,7 +182,7 @@ def leiden_granules(net: BridgeNetwork, resolution: float = 1.0, seed: int = 0, 
         labels, q = leiden_labels(n, net.i, net.j, net.weight, resolution, seed, backend, n_iterations)
     return Partition(relabel(labels, mass), "leiden", f"gamma={resolution:g}",
                      {"resolution": resolution, "seed": seed, "backend": backend,
-                      "n_iterations": n_iterations, "modularity": q})
+                      "n_iterations": n_iterations, "iterations_setting": setting, "modularity": q})
 
 
 def nmi(a: np.ndarray, b: np.ndarray) -> float:
@@ -187,7 +212,7 @@ def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None) -> 
 
 
 def detect(net: BridgeNetwork, method: str, *, zeta=0.6, resolution=1.0, seed=0, n_seeds=1,
-           backend="igraph", n_iterations=2, positions=None, mass=None) -> Partition:
+           backend="igraph", n_iterations="auto", positions=None, mass=None) -> Partition:
     """One entry point for the CLI: 'component' or 'leiden' (several seeds -> consensus)."""
     if method == "component":
         return component_granules(net, zeta, mass)
