@@ -27,14 +27,13 @@ def _network(atoms, pairs, particles, seed):
     if atoms is not None:
         state, pair_frame = load_frame(atoms, pairs, -1)
         return state, network_from_state(state, BridgeModel(), pair_frame), str(atoms)
-    from ..dump import write_dump
-    from .network import ATOM_COLUMNS, synthetic_packing
+    from .network import synthetic_packing, write_atom_dump
 
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-leiden-"))
     try:
         box, table = synthetic_packing(particles, seed)
         path = work / "atoms.dump"
-        write_dump(path, "ATOMS", [(0, box, ATOM_COLUMNS, table)], fmt=["%d", "%d"] + ["%g"] * 12)
+        write_atom_dump(path, box, table)
         state, _ = load_frame(path, None, -1)
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -70,7 +69,7 @@ def run_benchmark(iterations=(1, 2, -1), n_seeds: int = 4, resolution: float = 1
             wall = time.perf_counter() - t0
             table = granule_table(state, part.labels, seeds)
             runs[it].append({"wall": wall, "q": part.info["modularity"], "labels": part.labels,
-                             "gsd": continuous_gsd(table.size * 1e3, table.mass), "n": len(table)})
+                             "gsd": continuous_gsd(table.size * 1e3, table.mass)})
     ref = iterations[-1]
     rows = []
     for it in iterations:

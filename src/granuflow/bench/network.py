@@ -88,6 +88,11 @@ def _packing(cells, n_particles, seed_fraction, seed):
     return Box([0, 0, 0], length, (True, True, True)), table, int(np.prod(shape))
 
 
+def write_atom_dump(path, box, table):
+    """The packing as a LIGGGHTS atom dump (ids and types as integers, the rest %g)."""
+    write_dump(path, "ATOMS", [(0, box, ATOM_COLUMNS, table)], fmt=["%d", "%d"] + ["%g"] * 12)
+
+
 def write_pair_dump(path, box, table, rows_i, rows_j):
     """A 33-column pair/gran/local dump of the given pairs (ids, positions, velocities, delta; rest 0)."""
     n = len(rows_i)
@@ -187,7 +192,7 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
     try:
         box, table = synthetic_packing(n_particles, seed)
         atoms = work / "atoms.dump"
-        write_dump(atoms, "ATOMS", [(0, box, ATOM_COLUMNS, table)], fmt=["%d", "%d"] + ["%g"] * 12)
+        write_atom_dump(atoms, box, table)
         pairs = None
         if with_pairs:
             from ..dump import AtomDumpReader, state_from_frame

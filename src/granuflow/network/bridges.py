@@ -221,6 +221,15 @@ def _periodic_images(x: np.ndarray, rows: np.ndarray, size: np.ndarray, periodic
     return np.vstack(out_x), np.concatenate(out_rows)
 
 
+def _tree_pairs(ta: cKDTree, tb: cKDTree, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs closer than r: within one tree (each pair once), or between two (i in ta, j in tb)."""
+    if ta is tb:
+        p = ta.query_pairs(r, output_type="ndarray")
+        return p[:, 0], p[:, 1]
+    p = ta.sparse_distance_matrix(tb, r, output_type="ndarray")
+    return p["i"], p["j"]
+
+
 def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarray, np.ndarray]:
     """Row pairs whose centres are closer than max_sep_ratio (ri + rj): every pair LIGGGHTS could bridge."""
     cls = size_classes(state.radius)
@@ -253,30 +262,18 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
             rows.append(np.r_[m, ri])
         for a in range(n_cls):
             for b in range(a, n_cls):
-                r = model.max_sep_ratio * (rmax[a] + rmax[b])
-                if a == b:
-                    p = extended[a].query_pairs(r, output_type="ndarray")
-                    pi, pj = p[:, 0], p[:, 1]
-                    atom = pi < len(members[a])  # image-image pairs repeat atom-image ones
-                else:  # atoms and images of class b against the atoms of class a
-                    p = extended[b].sparse_distance_matrix(extended[a], r, output_type="ndarray")
-                    pi, pj = p["i"], p["j"]
-                    atom = pj < len(members[a])
+                # atoms and images of class b against the atoms of class a (a == b: the class itself)
+                pi, pj = _tree_pairs(extended[b], extended[a], model.max_sep_ratio * (rmax[a] + rmax[b]))
+                # pairs among images only repeat atom-image ones
+                atom = (pi if a == b else pj) < len(members[a])
                 if not atom.all():
                     pi, pj = pi[atom], pj[atom]
-                del p
-                add(rows[b].take(pi), rows[a].take(pj))  # (b, a) rows; a == b: the class itself
+                add(rows[b].take(pi), rows[a].take(pj))
     else:
         trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
         for a in range(n_cls):
             for b in range(a, n_cls):
-                r = model.max_sep_ratio * (rmax[a] + rmax[b])
-                if a == b:
-                    p = trees[a].query_pairs(r, output_type="ndarray")
-                    pi, pj = p[:, 0], p[:, 1]
-                else:
-                    m = trees[a].sparse_distance_matrix(trees[b], r, output_type="ndarray")
-                    pi, pj = m["i"], m["j"]
+                pi, pj = _tree_pairs(trees[a], trees[b], model.max_sep_ratio * (rmax[a] + rmax[b]))
                 add(members[a][pi], members[b][pj])
     if not keys:
         return np.empty(0, np.int64), np.empty(0, np.int64)
