@@ -12,7 +12,7 @@ is bit-exact and masses (density x sphere volume) are kept exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -51,14 +51,6 @@ class GranularData:
     def mass(self) -> np.ndarray:
         return self.density * np.pi / 6.0 * self.diameter**3
 
-    def unwrapped(self) -> np.ndarray:
-        """Positions with the periodic images applied (x + image * L)."""
-        return self.x + self.image * (self.box[:, 1] - self.box[:, 0])
-
-    def take(self, index) -> "GranularData":
-        return replace(self, ids=self.ids[index], types=self.types[index], diameter=self.diameter[index],
-                       density=self.density[index], x=self.x[index], image=self.image[index],
-                       v=self.v[index], omega=self.omega[index])
 
 
 def read_data(path: str | Path) -> GranularData:

@@ -19,10 +19,8 @@ class LogState:
     last: dict[str, float] = field(default_factory=dict)
     last_line: str = ""
     atoms_max: int = 0
-    errors: list[str] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     markers: dict[str, dict[str, str]] = field(default_factory=dict)
-    dangerous_builds: int = 0
     version: str = ""
     problem: str | None = None
     problem_line: str = ""
@@ -69,7 +67,6 @@ class LogWatcher:
         if stripped.startswith("LIGGGHTS (Version"):
             s.version = stripped
         if stripped.startswith("ERROR"):
-            s.errors.append(stripped)
             self._fail("LIGGGHTS reported an error", stripped)
             return
         if stripped.startswith("WARNING"):
@@ -84,7 +81,6 @@ class LogWatcher:
             return
         if stripped.startswith("Dangerous builds"):
             n = int(stripped.split("=")[-1])
-            s.dangerous_builds += n
             if n > 0:
                 self._fail("unstable: neighbour list rebuilt after particles moved more than half the skin", stripped)
             return

@@ -89,11 +89,12 @@ def _clear_outputs(run_dir: Path, keep: list[str] = ()) -> None:
 
 def _fail(run_dir: Path, manifest: dict, reason: str, line: str = "") -> EngineError:
     # Partial outputs must not look usable; what a resume needs (written before any restart) stays.
-    keep = manifest["run"].get("resume_keeps", []) if latest_restart(run_dir) else []
+    has_restart = latest_restart(run_dir) is not None
+    keep = manifest["run"].get("resume_keeps", []) if has_restart else []
     _clear_outputs(run_dir, keep)
     (run_dir / FAILED).write_text(json.dumps({"scene": manifest["scene"], "reason": reason, "log_line": line,
                                               "at": now()}, indent=2) + "\n")
-    hint = f"; restart files kept: `granuflow run {run_dir}` resumes" if latest_restart(run_dir) else ""
+    hint = f"; restart files kept: `granuflow run {run_dir}` resumes" if has_restart else ""
     quoted = f"\n  log: {line}" if line else ""
     return EngineError(f"{manifest['scene']} run in {run_dir} failed: {reason}{hint}{quoted}")
 
@@ -129,8 +130,8 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     keeps = plan.get("resume_keeps", [])
     # A restart file is complete once the log shows a later thermo line (LIGGGHTS writes restarts
     # before thermo output): one cut short by a kill mid-write is never resumed from.
-    previous = LogWatcher(run_dir / LOG).poll().last.get("Step") if (run_dir / LOG).exists() else None
-    upto = int(previous) if previous is not None else None
+    last_step = LogWatcher(run_dir / LOG).poll().last.get("Step") if (run_dir / LOG).exists() else None
+    upto = int(last_step) if last_step is not None else None
     resume = latest_restart(run_dir, upto) if plan.get("resumable") and not (fresh or force) else None
     if resume and not all((run_dir / k).exists() for k in keeps):
         log.warning("%s: restart files found but %s missing; starting over", run_dir, ", ".join(keeps))
@@ -138,7 +139,6 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     if not resume:
         shutil.rmtree(run_dir / "restart", ignore_errors=True)
     _clear_outputs(run_dir, keeps if resume else [])
-    (run_dir / FAILED).unlink(missing_ok=True)
     for sub in ("post", "restart", "dumps"):
         (run_dir / sub).mkdir(exist_ok=True)
 

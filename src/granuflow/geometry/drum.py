@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import meshio
 import numpy as np
@@ -34,6 +35,9 @@ def triangle_normals(mesh: meshio.Mesh) -> np.ndarray:
     return nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
 
 
-def write_stl(mesh: meshio.Mesh, path) -> None:
-    """ASCII STL: the format LIGGGHTS's fix mesh/surface reads."""
+def write_stl(mesh: meshio.Mesh, path) -> Path:
+    """ASCII STL: the format LIGGGHTS's fix mesh/surface reads (reliably; not binary)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     meshio.write(str(path), mesh, file_format="stl", binary=False)
+    return path

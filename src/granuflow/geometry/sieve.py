@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import meshio
 import numpy as np
 
 from ..errors import ConfigError
 from . import quality
+from .drum import write_stl  # noqa: F401  (sieve meshes are written as the drum's)
 
 #: ISO 3310-1:2016 nominal wire diameter (mm) for square-mesh test sieves, by aperture (mm).
 ISO3310_WIRE_MM = {0.5: 0.315, 1.0: 0.56, 1.4: 0.71, 2.0: 1.0, 2.8: 1.12, 4.0: 1.4, 5.6: 1.6, 8.0: 2.0}
@@ -167,12 +167,6 @@ def plate_mesh(plate: Plate, lx: float, ly: float) -> meshio.Mesh:
     return meshio.Mesh(points, [("triangle", tris)])
 
 
-def write_stl(mesh: meshio.Mesh, path: str | Path) -> Path:
-    """ASCII STL (what LIGGGHTS's mesh/surface reads reliably)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    meshio.write(path, mesh, file_format="stl", binary=False)
-    return path
 
 
 def open_fraction(mesh: meshio.Mesh, lx: float, ly: float) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import math
 
+from .. import physics
 from ..config import Study
 from ..geometry.drum import drum_wall
 
@@ -63,6 +64,7 @@ def simulation(study: Study) -> dict:
     s = study["simulation"]
     return {
         "timestep": fmt(s["timestep"]),
+        "gravity": fmt(physics.GRAVITY),
         "skin": fmt(s["skin"]),
         "thermo_interval": s["thermo_interval"],
         "max_rayleigh_fraction": fmt(s["max_rayleigh_fraction"]),
@@ -94,5 +96,5 @@ def species(study: Study) -> dict:
 def speed_limit(study: Study) -> float:
     """Particle speed that signals an unstable run: far above the wall speed or a free fall across the drum."""
     wall = study.omega * study.radius
-    fall = math.sqrt(2 * 9.81 * study["drum"]["diameter"])
+    fall = math.sqrt(2 * physics.GRAVITY * study["drum"]["diameter"])
     return 20.0 * max(wall, fall)

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+from .. import physics
 from ..config import Study
 from . import common
 
@@ -19,13 +20,14 @@ def prepare(study: Study, point, source, deck) -> dict:
     chunk = sim["thermo_interval"]
     max_steps = study.settle_steps()
     # Never call the bed settled before it could have fallen from the top of the insertion region.
-    drop = study.insertion_top(point.fill) + study.radius
-    min_steps = min(max_steps, int(1.5 * math.sqrt(2 * drop / 9.81) / sim["timestep"]))
+    top = study.insertion_top(point.fill)
+    drop = top + study.radius
+    min_steps = min(max_steps, int(1.5 * math.sqrt(2 * drop / physics.GRAVITY) / sim["timestep"]))
     context = {
         **common.simulation(study), **common.materials(study), **common.species(study), **common.drum_box(study),
         "drum_mesh": common.add_drum_mesh(study, deck),
         "n_fines": counts.fines, "n_seeds": counts.seeds,
-        "ins_radius": common.fmt(study.radius), "ins_ytop": common.fmt(study.insertion_top(point.fill)),
+        "ins_radius": common.fmt(study.radius), "ins_ytop": common.fmt(top),
         "seed_ins_seeds": common.engine_seed(study["seed"], f"fill:{point.fill}:seeds"),
         "seed_ins_fines": common.engine_seed(study["seed"], f"fill:{point.fill}:fines"),
         "seed_templates": [common.engine_seed(study["seed"], f"template:{i}") for i in range(4)],
@@ -40,6 +42,6 @@ def prepare(study: Study, point, source, deck) -> dict:
         "vmax_limit": common.speed_limit(study),
         "expect": {"fines": counts.fines, "seeds": counts.seeds},
         "info": {"fines": counts.fines, "seeds": counts.seeds,
-                 "insertion_top_y": study.insertion_top(point.fill),
+                 "insertion_top_y": top,
                  "settle": f"stops when rms speed < {sim['settle_speed']} m/s or after {sim['settle_time']} s"},
     }

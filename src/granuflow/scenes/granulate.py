@@ -10,6 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config import Study
+from ..dump import DEFAULT_PAIR_KEYWORDS, pair_column_names
 from ..errors import DeckError
 from . import common
 from .render import completed_source
@@ -18,7 +19,7 @@ TEMPLATE = "granulate.in.j2"
 NEEDS_LIQUID = True
 
 #: compute pair/gran/local keywords; with hertz/history + washino they give 33 columns.
-PAIR_KEYWORDS = "pos vel id force force_normal force_tangential torque history contactArea delta"
+PAIR_KEYWORDS = " ".join(DEFAULT_PAIR_KEYWORDS)
 PAIR_COLUMNS = 33
 ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz f_surfaceLiquidContent[0]"
 
@@ -31,10 +32,8 @@ def atom_format() -> str:
 
 def pair_format() -> str:
     """dump_modify format for the pair dump: ids as integers (%.0f; %d prints garbage on doubles)."""
-    cols = ["%.12g"] * PAIR_COLUMNS
-    cols[12:14] = ["%.0f", "%.0f"]  # id_i id_j; column 15 is the periodic flag
-    cols[14] = "%.0f"
-    return " ".join(cols)
+    names = pair_column_names(PAIR_KEYWORDS, PAIR_COLUMNS)
+    return " ".join("%.0f" if n in ("id_i", "id_j", "periodic") else "%.12g" for n in names)
 
 
 def prepare(study: Study, point, source: Path | None, deck) -> dict:

@@ -22,7 +22,7 @@ from . import common
 
 TEMPLATE = "sieve.in.j2"
 NEEDS_LIQUID = True
-G = 9.81
+G = physics.GRAVITY
 
 
 def shaking(cfg: dict) -> dict:
