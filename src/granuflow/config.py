@@ -75,6 +75,12 @@ def _unit(schema_node: dict) -> str:
     return f" {unit}" if unit and unit != "-" else ""
 
 
+def _prefix(path) -> str:
+    """The dotted key of ``path`` followed by a dot ("" at the top level), to name a key inside it."""
+    where = _key(path)
+    return "" if where == "(top level)" else where + "."
+
+
 def _describe(error: jsonschema.ValidationError) -> str:
     """One line: key, bad value, what is allowed."""
     node = error.schema if isinstance(error.schema, dict) else {}
@@ -83,14 +89,10 @@ def _describe(error: jsonschema.ValidationError) -> str:
     if kw == "additionalProperties":
         allowed = sorted(node.get("properties", {}))
         extra = sorted(set(error.instance) - set(allowed))
-        where = _key(error.absolute_path)
-        prefix = "" if where == "(top level)" else where + "."
-        return (f"{prefix}{extra[0]}: unknown key; allowed keys here: {', '.join(allowed)}")
+        return f"{_prefix(error.absolute_path)}{extra[0]}: unknown key; allowed keys here: {', '.join(allowed)}"
     if kw == "required":
         missing = error.message.split("'")[1]
-        prefix = _key(error.absolute_path)
-        prefix = "" if prefix == "(top level)" else prefix + "."
-        return f"{prefix}{missing}: required key is missing"
+        return f"{_prefix(error.absolute_path)}{missing}: required key is missing"
     key = _key(error.absolute_path)
     shown = json.dumps(error.instance) if not isinstance(error.instance, (dict, list)) else type(error.instance).__name__
     templates = {

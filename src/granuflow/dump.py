@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import physics
 from .errors import DumpError
 from .state import Box, ParticleState
 
@@ -376,7 +377,7 @@ def state_from_frame(frame: Frame, density: float | None = None) -> ParticleStat
     if frame.has("mass"):
         mass = frame.column("mass")
     elif density is not None:
-        mass = density * 4.0 / 3.0 * np.pi * radius**3
+        mass = density * physics.particle_volume(radius)
     else:
         raise DumpError(f"{frame.path}: frame {frame.index} has no 'mass' column; pass a density")
     x = frame.columns3(("x", "y", "z"))

@@ -67,7 +67,6 @@ def unwrap_periodic(x, labels, box, radius):
     ls = lab[by_label]
     starts = _group_starts(ls) if len(ls) else np.zeros(0, np.int64)
     sizes = np.diff(np.r_[starts, len(ls)])
-    last = np.r_[starts[1:], len(ls)] - 1
     rmax_multi = np.maximum.reduceat(radius[rows][by_label], starts) if len(ls) else np.zeros(0)
     grouped = rows[by_label]  # rows of the multi-particle granules, granule by granule
     for axis in axes:
@@ -220,6 +219,15 @@ class GSD:
     def quantiles(self) -> dict[str, float]:
         return {"d10_mm": self.quantile(0.1), "d50_mm": self.quantile(0.5), "d90_mm": self.quantile(0.9)}
 
+    def on_sieves(self, sieves=None) -> "GSD":
+        """F at each aperture of the sieve series; a last point at the largest granule if it is
+        above the top sieve, so that the table ends at 1."""
+        sieves = np.asarray(SIEVE_SERIES_MM if sieves is None else sieves, float)
+        cum = self.at(sieves)
+        if self.size_mm[-1] > sieves[-1] * (1 + SIZE_RTOL):
+            sieves, cum = np.r_[sieves, self.size_mm[-1]], np.r_[cum, 1.0]
+        return GSD(sieves, cum)
+
 
 def continuous_gsd(size_mm: np.ndarray, mass: np.ndarray) -> GSD:
     """One point per distinct granule size."""
@@ -232,14 +240,8 @@ def continuous_gsd(size_mm: np.ndarray, mass: np.ndarray) -> GSD:
 
 
 def sieve_gsd(size_mm: np.ndarray, mass: np.ndarray, sieves=SIEVE_SERIES_MM) -> GSD:
-    """F at each aperture of the sieve series; a last point at the largest granule if it is
-    above the top sieve, so that the table ends at 1."""
-    full = continuous_gsd(size_mm, mass)
-    sieves = np.asarray(sieves, float)
-    cum = full.at(sieves)
-    if full.size_mm[-1] > sieves[-1] * (1 + SIZE_RTOL):
-        sieves, cum = np.r_[sieves, full.size_mm[-1]], np.r_[cum, 1.0]
-    return GSD(sieves, cum)
+    """The continuous GSD of (size, mass) on the sieve series (see GSD.on_sieves)."""
+    return continuous_gsd(size_mm, mass).on_sieves(sieves)
 
 
 def gsd_rows(gsd: GSD, method: str, param: str, fine_diameter_mm: float) -> dict[str, np.ndarray]:

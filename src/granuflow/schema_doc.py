@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .config import load_schema
+from .config import _resolve, load_schema
 
 
 def _range(node: dict) -> str:
@@ -19,8 +19,7 @@ def _range(node: dict) -> str:
 
 def rows(schema: dict, node: dict, prefix: str = ""):
     for key, sub in node.get("properties", {}).items():
-        if "$ref" in sub:
-            sub = schema["$defs"][sub["$ref"].split("/")[-1]]
+        sub = _resolve(schema, sub)
         path = f"{prefix}{key}"
         if sub.get("type") == "object":
             yield from rows(schema, sub, path + ".")

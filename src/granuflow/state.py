@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import physics
 from .errors import DumpError
 
 
@@ -99,7 +100,7 @@ class ParticleState:
         return order[pos]
 
     def volume(self) -> np.ndarray:
-        return 4.0 / 3.0 * np.pi * self.radius**3
+        return physics.particle_volume(self.radius)
 
     def take(self, rows: np.ndarray) -> "ParticleState":
         """A new state holding only ``rows`` (same box)."""

@@ -18,15 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from ..gsd import continuous_gsd, distances, granule_table, seed_mask
-from ..network.bridges import BridgeModel, network_from_state
 from ..network.granules import leiden_granules, nmi, resolve_iterations
-from ..network.pipeline import load_frame
+from ..network.pipeline import load_network
 
 
 def _network(atoms, pairs, particles, seed):
     if atoms is not None:
-        state, pair_frame = load_frame(atoms, pairs, -1)
-        return state, network_from_state(state, BridgeModel(), pair_frame), str(atoms)
+        return (*load_network(atoms, pairs), str(atoms))
     from .network import synthetic_packing, write_atom_dump
 
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-leiden-"))
@@ -34,14 +32,15 @@ def _network(atoms, pairs, particles, seed):
         box, table = synthetic_packing(particles, seed)
         path = work / "atoms.dump"
         write_atom_dump(path, box, table)
-        state, _ = load_frame(path, None, -1)
+        state, net = load_network(path)
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    return state, network_from_state(state, BridgeModel(), None), f"synthetic packing, seed {seed}"
+    return state, net, f"synthetic packing, seed {seed}"
 
 
-def _mean_distance(runs_a, runs_b, same_list: bool):
-    pairs = (itertools.combinations(range(len(runs_a)), 2) if same_list
+def _mean_distance(runs_a, runs_b):
+    """Mean GSD distances and NMI over pairs of different seeds (each pair once within one list)."""
+    pairs = (itertools.combinations(range(len(runs_a)), 2) if runs_a is runs_b
              else ((a, b) for a in range(len(runs_a)) for b in range(len(runs_b)) if a != b))
     d = [(distances(runs_a[a]["gsd"], runs_b[b]["gsd"]), nmi(runs_a[a]["labels"], runs_b[b]["labels"]))
          for a, b in pairs]
@@ -74,8 +73,8 @@ def run_benchmark(iterations=(1, 2, -1), n_seeds: int = 4, resolution: float = 1
     rows = []
     for it in iterations:
         r = runs[it]
-        err = _mean_distance(r, runs[ref], same_list=it == ref)
-        noise = _mean_distance(r, r, same_list=True)
+        noise = _mean_distance(r, r)
+        err = noise if it == ref else _mean_distance(r, runs[ref])
         rows.append((it, np.median([x["wall"] for x in r]), np.mean([x["q"] for x in r]), np.std([x["q"] for x in r]),
                      np.mean([x["gsd"].quantile(0.5) for x in r]), np.std([x["gsd"].quantile(0.5) for x in r]),
                      err, noise))

@@ -24,7 +24,6 @@ from .. import config, sieving
 from ..engine.runner import run
 from ..errors import ConfigError
 from ..gsd import distances
-from ..scenes.deck import COMPLETE
 from ..scenes.render import Point, render
 
 MODES = ("inertial_force", "moving_mesh")
@@ -57,16 +56,6 @@ def _entry(out: Path, record: dict, load: float | None = None) -> dict:
     result = sieving.analyse(out)
     return {"engine_s": record["wall_seconds"], "load_before": load, "end": result.end_reason,
             "t_end": result.end_time, "gsd": result.gsd(), "steps": record.get("steps"), "dir": str(out)}
-
-
-def collect(workdir: Path, seeds) -> dict:
-    """Summarize finished benchmark runs in workdir (e.g. after an interrupted report)."""
-    runs = {}
-    for mode in MODES:
-        for seed in seeds:
-            out = Path(workdir) / f"{mode}.seed{seed}"
-            runs[(mode, seed)] = _entry(out, json.loads((out / COMPLETE).read_text()))
-    return summarize(runs, seeds)
 
 
 def summarize(runs: dict, seeds) -> dict:

@@ -14,19 +14,21 @@ from . import cli
 ATOMS = click.argument("atoms", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 
 
+_FRAME_OPTIONS = [
+    click.option("--pairs", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+                 help="pair/gran/local dump (same step as the atom frame); default: find pairs by KD-tree."),
+    click.option("--pair-keywords", default=" ".join(DEFAULT_PAIR_KEYWORDS),
+                 help="Keywords of the compute pair/gran/local that wrote --pairs (decodes c_ID[k])."),
+    click.option("--frame", type=int, default=-1, help="Frame index in ATOMS (-1 = last)."),
+    click.option("--density", type=float, default=None, help="Solid density [kg/m^3] for dumps without a mass column."),
+]
+
+
 def frame_options(fn):
-    """--pairs, --pair-keywords, --frame: which snapshot and which pair source."""
-    @click.option("--pairs", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-                  help="pair/gran/local dump (same step as the atom frame); default: find pairs by KD-tree.")
-    @click.option("--pair-keywords", default=" ".join(DEFAULT_PAIR_KEYWORDS),
-                  help="Keywords of the compute pair/gran/local that wrote --pairs (decodes c_ID[k]).")
-    @click.option("--frame", type=int, default=-1, help="Frame index in ATOMS (-1 = last).")
-    @click.option("--density", type=float, default=None,
-                  help="Solid density [kg/m^3] for dumps without a mass column.")
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        return fn(*args, **kwargs)
-    return wrapper
+    """--pairs, --pair-keywords, --frame, --density: which snapshot and which pair source."""
+    for option in reversed(_FRAME_OPTIONS):
+        fn = option(fn)
+    return fn
 
 
 def model_options(fn):
@@ -51,14 +53,6 @@ def model_options(fn):
     return wrapper
 
 
-def _network(atoms, pairs, pair_keywords, frame, density, model):
-    from ..network.bridges import network_from_state
-    from ..network.pipeline import load_frame
-
-    state, pair_frame = load_frame(atoms, pairs, frame, pair_keywords, density)
-    return state, network_from_state(state, model, pair_frame)
-
-
 @cli.command()
 @ATOMS
 @frame_options
@@ -67,9 +61,9 @@ def _network(atoms, pairs, pair_keywords, frame, density, model):
 def bridges(atoms, pairs, pair_keywords, frame, density, model, out):
     """Liquid-bridge network of one ATOMS frame: edges.csv with id_i,id_j,gap [m],
     f_cap,f_visc_n,f_visc_t,f_bridge [N] (f_bridge = |F_cap + F_visc|)."""
-    from ..network.pipeline import write_edges
+    from ..network.pipeline import load_network, write_edges
 
-    state, net = _network(atoms, pairs, pair_keywords, frame, density, model)
+    state, net = load_network(atoms, pairs, frame, pair_keywords, density, model)
     write_edges(net, out, {"atoms": atoms, "pairs": pairs}, model, "pair dump" if pairs else "kd-tree")
     click.echo(f"{len(net)} bridges among {len(state)} particles (step {state.timestep}) -> {out}")
 
@@ -96,14 +90,14 @@ def granules(atoms, pairs, pair_keywords, frame, density, model, method, zeta, r
              iterations, seed_type, fine_diameter, plot, vtk, out):
     """Granules of one ATOMS frame: labels.csv, granules.csv, gsd.csv, gsd_sieve.csv, summary.json
     (+ gsd.png, granules.vtk) in OUT."""
-    from ..network.pipeline import find_granules, write_granules
+    from ..network.pipeline import find_granules, load_network, write_granules
     from ..report import plot_gsd, write_vtk
 
     if method == "leiden":
         from ..network.granules import resolve_iterations
 
         resolve_iterations(iterations, 0)  # a bad value fails before the dumps are read
-    state, net = _network(atoms, pairs, pair_keywords, frame, density, model)
+    state, net = load_network(atoms, pairs, frame, pair_keywords, density, model)
     args = {"zeta": zeta} if method == "component" else {
         "resolution": resolution, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
     result = find_granules(state, net, method, seed_type, fine_diameter, **args)

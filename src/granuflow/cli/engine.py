@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from . import cli
+from .analysis import bench
 
 
 @cli.command()
@@ -61,13 +62,7 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
     click.echo(f"{record['scene']} complete: {record.get('steps')} steps in {record['wall_seconds']} s{why}")
 
 
-def _bench_group():
-    from .analysis import bench  # the `bench` group lives with the other benchmarks
-
-    return bench
-
-
-@_bench_group().command("timestep")
+@bench.command("timestep")
 @click.argument("config", type=click.Path(path_type=Path))
 @click.option("--fill", "fill", type=float, required=True, help="Fill level f of the bed to granulate.")
 @click.option("--liquid", type=float, required=True, help="Liquid content L on the seeds.")

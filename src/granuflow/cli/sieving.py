@@ -7,6 +7,7 @@ from pathlib import Path
 import click
 
 from . import cli
+from .analysis import bench
 
 
 @cli.command()
@@ -37,12 +38,7 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
                f"d50 {q['d50_mm']:.3g} mm, d90 {q['d90_mm']:.3g} mm -> {out}")
 
 
-def _bench_group():
-    from .analysis import bench  # the `bench` group lives with the other benchmarks
-    return bench
-
-
-@_bench_group().command("sieve")
+@bench.command("sieve")
 @click.argument("config", type=click.Path(path_type=Path))
 @click.option("--from", "source", required=True, type=click.Path(path_type=Path),
               help="Completed granulate run dir: the state both modes sieve.")

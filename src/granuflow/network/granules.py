@@ -128,26 +128,45 @@ def morton_order(x: np.ndarray, bits: int = 10) -> np.ndarray:
     return np.argsort(code, kind="stable")
 
 
-def _igraph(n, i, j):
-    import igraph  # imported late: it takes ~0.7 s (it loads matplotlib)
+@dataclass
+class LeidenGraph:
+    """The weighted bridge graph as igraph takes it, built once for every seed: with positions,
+    nodes are renumbered along a Morton curve (``new_id[row]``), which makes Leiden ~1.4x faster."""
 
-    g = igraph.Graph(n=n)
-    # a zip of Python ints: the fastest edge input of the (limited-API) igraph wheels, ~2x
-    # an (m, 2) ndarray and ~4x Graph(n, edges=ndarray); same edges in the same order
-    g.add_edges(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
-    return g
+    graph: object
+    weights: list
+    new_id: np.ndarray | None = None
+
+    @classmethod
+    def build(cls, net: BridgeNetwork, positions: np.ndarray | None = None) -> "LeidenGraph":
+        import igraph  # imported late: it takes ~0.7 s (it loads matplotlib)
+
+        i, j, new_id = net.i, net.j, None
+        if positions is not None:
+            order = morton_order(positions)
+            new_id = np.empty(net.n_particles, np.int64)
+            new_id[order] = np.arange(net.n_particles)
+            i, j = new_id[i], new_id[j]
+        g = igraph.Graph(n=net.n_particles)
+        # a zip of Python ints: the fastest edge input of the (limited-API) igraph wheels, ~2x
+        # an (m, 2) ndarray and ~4x Graph(n, edges=ndarray); same edges in the same order
+        g.add_edges(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
+        return cls(g, np.asarray(net.weight, float).tolist(), new_id)
 
 
-def leiden_labels(n, i, j, weight, resolution=1.0, seed=0, backend="igraph", n_iterations=2):
-    """Modularity communities (the study's Eq. with P_ij = k_i k_j / 2m and resolution gamma)
-    by Leiden (``n_iterations`` an int, see resolve_iterations); returns (labels, modularity).
-    Deterministic for a given seed."""
+def _check_leiden(backend: str, resolution: float) -> None:
     if backend not in BACKENDS:
         raise ConfigError(f"Leiden backend '{backend}' unknown; use one of {', '.join(BACKENDS)}")
     if resolution <= 0:
         raise ConfigError(f"resolution={resolution} must be > 0")
-    g = _igraph(n, i, j)
-    w = np.asarray(weight, float).tolist()
+
+
+def leiden_labels(lg: LeidenGraph, resolution=1.0, seed=0, backend="igraph", n_iterations=2):
+    """Modularity communities (the study's Eq. with P_ij = k_i k_j / 2m and resolution gamma)
+    by Leiden (``n_iterations`` an int, see resolve_iterations); returns (labels per node of
+    ``lg.graph``, modularity). Deterministic for a given seed."""
+    _check_leiden(backend, resolution)
+    g, w = lg.graph, lg.weights
     if backend == "igraph":
         import igraph
 
@@ -167,19 +186,16 @@ def leiden_labels(n, i, j, weight, resolution=1.0, seed=0, backend="igraph", n_i
 
 
 def leiden_granules(net: BridgeNetwork, resolution: float = 1.0, seed: int = 0, backend: str = "igraph",
-                    n_iterations="auto", positions: np.ndarray | None = None, mass=None) -> Partition:
-    """Leiden communities on the weighted bridge graph; ``positions`` enable Morton renumbering."""
+                    n_iterations="auto", positions: np.ndarray | None = None, mass=None,
+                    graph: LeidenGraph | None = None) -> Partition:
+    """Leiden communities on the weighted bridge graph; ``positions`` enable Morton renumbering
+    (or pass ``graph``, a LeidenGraph of this network, to reuse it)."""
+    _check_leiden(backend, resolution)
     setting, n_iterations = n_iterations, resolve_iterations(n_iterations, len(net))
-    n = net.n_particles
-    if positions is not None:
-        order = morton_order(positions)
-        new_id = np.empty(n, np.int64)
-        new_id[order] = np.arange(n)
-        labels, q = leiden_labels(n, new_id[net.i], new_id[net.j], net.weight, resolution, seed, backend,
-                                  n_iterations)
-        labels = labels[new_id]
-    else:
-        labels, q = leiden_labels(n, net.i, net.j, net.weight, resolution, seed, backend, n_iterations)
+    lg = graph or LeidenGraph.build(net, positions)
+    labels, q = leiden_labels(lg, resolution, seed, backend, n_iterations)
+    if lg.new_id is not None:
+        labels = labels[lg.new_id]
     return Partition(relabel(labels, mass), "leiden", f"gamma={resolution:g}",
                      {"resolution": resolution, "seed": seed, "backend": backend,
                       "n_iterations": n_iterations, "iterations_setting": setting, "modularity": q})
@@ -220,6 +236,8 @@ def detect(net: BridgeNetwork, method: str, *, zeta=0.6, resolution=1.0, seed=0,
         raise ConfigError(f"granule method '{method}' unknown; use component or leiden")
     if n_seeds < 1:
         raise ConfigError(f"n_seeds={n_seeds} must be >= 1")
-    runs = [leiden_granules(net, resolution, seed + k, backend, n_iterations, positions, mass)
+    _check_leiden(backend, resolution)
+    graph = LeidenGraph.build(net, positions)  # one graph for every seed
+    runs = [leiden_granules(net, resolution, seed + k, backend, n_iterations, mass=mass, graph=graph)
             for k in range(n_seeds)]
     return runs[0] if n_seeds == 1 else consensus_granules(net, runs, mass)

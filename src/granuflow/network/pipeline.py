@@ -10,7 +10,7 @@ import numpy as np
 
 from ..dump import DEFAULT_PAIR_KEYWORDS, AtomDumpReader, Frame, PairDumpReader, state_from_frame
 from ..errors import DumpError
-from ..gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask, sieve_gsd
+from ..gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask
 from ..state import ParticleState
 from ..tables import provenance, write_csv, write_json
 from .bridges import BridgeModel, BridgeNetwork, network_from_state
@@ -62,10 +62,16 @@ class GranuleResult:
 
     def sieve_gsd(self):
         if getattr(self, "_sieve_gsd", None) is None:
-            self._sieve_gsd = sieve_gsd(self.table.size * 1e3, self.table.mass)
+            self._sieve_gsd = self.gsd().on_sieves()
         return self._sieve_gsd
 
     def summary(self) -> dict:
+        """Counts, fractions and quantiles for summary.json (computed once, as the GSDs)."""
+        if getattr(self, "_summary", None) is None:
+            self._summary = self._make_summary()
+        return self._summary
+
+    def _make_summary(self) -> dict:
         t = self.table
         singlets = t.n_particles == 1
         return {
@@ -105,9 +111,15 @@ def write_granules(result: GranuleResult, out: str | Path, inputs: dict, paramet
     return files
 
 
+def load_network(atoms, pairs=None, frame=-1, pair_keywords=DEFAULT_PAIR_KEYWORDS, density=None,
+                 model: BridgeModel | None = None) -> tuple[ParticleState, BridgeNetwork]:
+    """The state of one frame and its bridge network (pairs from the pair dump if given, else KD-tree)."""
+    state, pair_frame = load_frame(atoms, pairs, frame, pair_keywords, density)
+    return state, network_from_state(state, model or BridgeModel(), pair_frame)
+
+
 def analyse(atoms, pairs=None, *, method="leiden", model: BridgeModel | None = None, frame=-1,
             pair_keywords=DEFAULT_PAIR_KEYWORDS, seed_type=None, fine_diameter=None, **detect_args) -> GranuleResult:
     """Dumps -> granules, in one call (the library form of ``granuflow granules``)."""
-    state, pair_frame = load_frame(atoms, pairs, frame, pair_keywords)
-    net = network_from_state(state, model or BridgeModel(), pair_frame)
+    state, net = load_network(atoms, pairs, frame, pair_keywords, model=model)
     return find_granules(state, net, method, seed_type, fine_diameter, **detect_args)
