@@ -5,15 +5,15 @@ from __future__ import annotations
 import re
 import subprocess
 
-from granuflow.schema_doc import markdown
-
 from conftest import ROOT
+
+from granuflow.config.schema_doc import markdown
 
 
 def test_readme_config_table_matches_schema():
     text = (ROOT / "README.md").read_text()
     block = text.split("<!-- config-keys:start -->\n")[1].split("<!-- config-keys:end -->")[0]
-    assert block == markdown(), "regenerate with: python -m granuflow.schema_doc"
+    assert block == markdown(), "regenerate with: python -m granuflow.config.schema_doc"
 
 
 def test_quick_start_has_two_commands_that_exist():

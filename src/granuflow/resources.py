@@ -1,30 +1,40 @@
-"""Where the project's non-Python files live (templates, schema).
+"""Where the package's non-Python files live: the deck templates and the config schema.
 
-They sit at the repository root (`templates/`, `workflow/schemas/`), beside
-the Snakefile that also uses them; the package is installed editable from
-that checkout. GRANUFLOW_HOME overrides the root.
+They are kept at the repository root (`templates/`, `workflow/schemas/`, beside the
+Snakefile) and installed inside the package as `granuflow.templates` and
+`granuflow.schemas` (pyproject's package-dir), so that an installed granuflow finds
+them from any directory.
 """
 
 from __future__ import annotations
 
-import os
+import importlib.util
 from pathlib import Path
 
-from .errors import GranuflowError
+from granuflow.errors import GranuflowError
 
 
-def project_root() -> Path:
-    env = os.environ.get("GRANUFLOW_HOME")
-    root = Path(env) if env else Path(__file__).resolve().parents[2]
-    if not (root / "templates").is_dir() or not (root / "workflow" / "schemas").is_dir():
-        raise GranuflowError(f"granuflow's templates/ and workflow/schemas/ are not under {root}; "
-                             "install with `pip install -e .` from the repository or set GRANUFLOW_HOME")
-    return root
+#: In a checkout (editable install) the same folders, where setuptools' editable finder does not map them.
+_CHECKOUT = {"granuflow.templates": "templates", "granuflow.schemas": "workflow/schemas"}
+
+
+def _package_dir(package: str) -> Path:
+    try:  # data directories are namespace packages (no __init__.py): take their one location
+        spec = importlib.util.find_spec(package)
+    except ModuleNotFoundError:
+        spec = None
+    path = Path(list(spec.submodule_search_locations)[0]) if spec and spec.submodule_search_locations else None
+    if path is None or not path.is_dir():
+        path = Path(__file__).resolve().parents[2] / _CHECKOUT[package]
+    if not path.is_dir():
+        raise GranuflowError(f"granuflow's {package} data is missing from this installation; "
+                             "reinstall with `pip install .` (or `pip install -e .`) from the repository")
+    return path
 
 
 def schema_path() -> Path:
-    return project_root() / "workflow" / "schemas" / "config.schema.yaml"
+    return _package_dir("granuflow.schemas") / "config.schema.yaml"
 
 
-def template_dir() -> Path:
-    return project_root() / "templates" / "liggghts"
+def template_dir(engine: str = "liggghts") -> Path:
+    return _package_dir("granuflow.templates") / engine

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import physics
-from .errors import DumpError
+from granuflow import physics
+from granuflow.errors import DumpError
 
 
 @dataclass(frozen=True)

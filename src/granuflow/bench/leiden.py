@@ -17,15 +17,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..gsd import continuous_gsd, distances, granule_table, seed_mask
-from ..network.granules import leiden_granules, nmi, resolve_iterations
-from ..network.pipeline import load_network
+from granuflow.analysis.granules import leiden_granules, nmi, resolve_iterations
+from granuflow.analysis.gsd import continuous_gsd, distances, granule_table, seed_mask
+from granuflow.analysis.pipeline import load_network
 
 
 def _network(atoms, pairs, particles, seed):
     if atoms is not None:
         return (*load_network(atoms, pairs), str(atoms))
-    from .network import synthetic_packing, write_atom_dump
+    from granuflow.bench.network import synthetic_packing, write_atom_dump
 
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-leiden-"))
     try:

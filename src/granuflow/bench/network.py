@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dump import DEFAULT_PAIR_KEYWORDS, write_dump
-from ..state import Box
+from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS, write_dump
+from granuflow.state import Box
 
 RF, RS = 0.25e-3, 1.0e-3  # m
 DENSITY = 2900.0  # kg/m^3
@@ -145,10 +145,10 @@ def _load_average() -> str:
 # ---------------------------------------------------------------- the benchmark
 def _analyse_once(atoms, pairs, model, seed, work) -> tuple[list, dict]:
     """One pass of every stage, timed; returns the stage rows and what the table reports."""
-    from ..gsd import granule_table, seed_mask
-    from ..network.bridges import bridge_network, pairs_from_dump, pairs_from_state
-    from ..network.granules import detect
-    from ..network.pipeline import GranuleResult, fine_diameter_mm, load_frame, write_granules
+    from granuflow.analysis.bridges import bridge_network, pairs_from_dump, pairs_from_state
+    from granuflow.analysis.granules import detect
+    from granuflow.analysis.gsd import granule_table, seed_mask
+    from granuflow.analysis.pipeline import GranuleResult, fine_diameter_mm, load_frame, write_granules
 
     timer = StageTimer()
     with timer.stage("read atom dump" + (" + pair dump" if pairs else "")):
@@ -181,7 +181,7 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
                   repeat: int = 1) -> str:
     """Time every stage (minimum over ``repeat`` passes, peak memory the maximum) and return
     (and optionally write) a markdown or CSV table."""
-    from ..network.bridges import BridgeModel, pairs_from_state
+    from granuflow.analysis.bridges import BridgeModel, pairs_from_state
 
     # the goal is one core: polars (the dump reader's fast path) gets one thread unless told otherwise
     os.environ.setdefault("POLARS_MAX_THREADS", "1")
@@ -195,7 +195,7 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
         write_atom_dump(atoms, box, table)
         pairs = None
         if with_pairs:
-            from ..dump import AtomDumpReader, state_from_frame
+            from granuflow.io.dump import AtomDumpReader, state_from_frame
 
             st = state_from_frame(AtomDumpReader(atoms)[0])
             i, j = pairs_from_state(st, model)

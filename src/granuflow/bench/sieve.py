@@ -20,11 +20,12 @@ from pathlib import Path
 
 import numpy
 
-from .. import config, sieving
-from ..engine.runner import run
-from ..errors import ConfigError
-from ..gsd import distances
-from ..scenes.render import Point, render
+from granuflow import config
+from granuflow.analysis import sieve as sieving
+from granuflow.analysis.gsd import distances
+from granuflow.engine.runner import run
+from granuflow.errors import ConfigError
+from granuflow.scenes.render import Point, render
 
 MODES = ("inertial_force", "moving_mesh")
 

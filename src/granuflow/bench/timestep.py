@@ -17,14 +17,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import config
-from ..engine.runner import run
-from ..errors import EngineError
-from ..gsd import distances
-from ..network.bridges import BridgeModel
-from ..network.pipeline import analyse
-from ..scenes.render import Point, render
-from ..tables import write_csv
+from granuflow import config
+from granuflow.analysis.bridges import BridgeModel
+from granuflow.analysis.gsd import distances
+from granuflow.analysis.pipeline import analyse
+from granuflow.engine.runner import run
+from granuflow.errors import EngineError
+from granuflow.io.tables import write_csv
+from granuflow.scenes.render import Point, render
 
 
 def _model(study: config.Study) -> BridgeModel:

@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from ..errors import GranuflowError
+from granuflow.errors import GranuflowError
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"], "show_default": True})
@@ -20,7 +20,7 @@ def cli(verbose: bool) -> None:
 
 
 def _register() -> None:
-    from . import analysis, engine, report, sieving  # noqa: F401  (each module adds its verbs to `cli`)
+    from granuflow.cli import analysis, engine, report, sieving  # noqa: F401  (each module adds its verbs to `cli`)
 
 
 def main(argv: list[str] | None = None) -> int:

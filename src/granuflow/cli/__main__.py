@@ -1,5 +1,5 @@
 import sys
 
-from . import main
+from granuflow.cli import main
 
 sys.exit(main())

@@ -1,5 +1,5 @@
 """CLI verbs for the network analysis: bridges, granules, compare, bench. Thin shells over
-granuflow.network.pipeline, granuflow.gsd, granuflow.report and granuflow.bench."""
+granuflow.analysis, granuflow.report and granuflow.bench."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ from pathlib import Path
 
 import click
 
-from ..dump import DEFAULT_PAIR_KEYWORDS
-from . import cli
+from granuflow.cli import cli
+from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS
 
 ATOMS = click.argument("atoms", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 
@@ -45,7 +45,7 @@ def model_options(fn):
     @functools.wraps(fn)
     def wrapper(*args, surface_tension, viscosity, contact_angle, min_sep_ratio, max_sep_ratio,
                 bridge_volume_fraction, **kwargs):
-        from ..network.bridges import BridgeModel
+        from granuflow.analysis.bridges import BridgeModel
 
         model = BridgeModel(surface_tension, viscosity, contact_angle, min_sep_ratio, max_sep_ratio,
                             bridge_volume_fraction)
@@ -61,7 +61,7 @@ def model_options(fn):
 def bridges(atoms, pairs, pair_keywords, frame, density, model, out):
     """Liquid-bridge network of one ATOMS frame: edges.csv with id_i,id_j,gap [m],
     f_cap,f_visc_n,f_visc_t,f_bridge [N] (f_bridge = |F_cap + F_visc|)."""
-    from ..network.pipeline import load_network, write_edges
+    from granuflow.analysis.pipeline import load_network, write_edges
 
     state, net = load_network(atoms, pairs, frame, pair_keywords, density, model)
     write_edges(net, out, {"atoms": atoms, "pairs": pairs}, model, "pair dump" if pairs else "kd-tree")
@@ -90,11 +90,11 @@ def granules(atoms, pairs, pair_keywords, frame, density, model, method, zeta, r
              iterations, seed_type, fine_diameter, plot, vtk, out):
     """Granules of one ATOMS frame: labels.csv, granules.csv, gsd.csv, gsd_sieve.csv, summary.json
     (+ gsd.png, granules.vtk) in OUT."""
-    from ..network.pipeline import find_granules, load_network, write_granules
-    from ..report import plot_gsd, write_vtk
+    from granuflow.analysis.pipeline import find_granules, load_network, write_granules
+    from granuflow.report.figures import plot_gsd, write_vtk
 
     if method == "leiden":
-        from ..network.granules import resolve_iterations
+        from granuflow.analysis.granules import resolve_iterations
 
         resolve_iterations(iterations, 0)  # a bad value fails before the dumps are read
     state, net = load_network(atoms, pairs, frame, pair_keywords, density, model)
@@ -122,8 +122,8 @@ def granules(atoms, pairs, pair_keywords, frame, density, model, method, zeta, r
 @click.option("--plot", type=click.Path(path_type=Path), default=None, help="Also write both GSDs to this PNG.")
 def compare(gsd_a, gsd_b, methods, params, plot):
     """KS distance and Wasserstein-1 distance on ln(size) between two gsd.csv files."""
-    from ..gsd import distances, read_gsd_csv
-    from ..report import plot_gsd
+    from granuflow.analysis.gsd import distances, read_gsd_csv
+    from granuflow.report.figures import plot_gsd
 
     picks = [(methods[k] if k < len(methods) else None, params[k] if k < len(params) else None) for k in range(2)]
     (la, a, d_f), (lb, b, _) = (read_gsd_csv(p, *pick) for p, pick in zip((gsd_a, gsd_b), picks))
@@ -152,7 +152,7 @@ def bench():
               help="Write the result table here (.md or .csv); always printed.")
 def bench_network(particles, seed, with_pairs, repeat, workdir, out):
     """Whole network analysis on a synthetic dense bidisperse packing: time [s] and peak RSS [MB] per stage."""
-    from ..bench.network import run_benchmark
+    from granuflow.bench.network import run_benchmark
 
     table = run_benchmark(particles, seed=seed, with_pairs=with_pairs, workdir=workdir, out=out, repeat=repeat)
     click.echo(table)
@@ -172,7 +172,7 @@ def bench_network(particles, seed, with_pairs, repeat, workdir, out):
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write the table here.")
 def bench_leiden(atoms, pairs, particles, iterations, n_seeds, resolution, seed, out):
     """Leiden run time against GSD error per iteration count (error vs the seed-to-seed noise)."""
-    from ..bench.leiden import run_benchmark
+    from granuflow.bench.leiden import run_benchmark
 
     try:
         counts = tuple(int(v) for v in iterations.split(","))

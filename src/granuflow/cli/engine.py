@@ -6,15 +6,15 @@ from pathlib import Path
 
 import click
 
-from . import cli
-from .analysis import bench
+from granuflow.cli import cli
+from granuflow.cli.analysis import bench
 
 
 @cli.command()
 @click.argument("config", type=click.Path(path_type=Path))
 def check(config: Path) -> None:
     """Validate CONFIG (schema, then physics); print the derived plan."""
-    from ..config import load
+    from granuflow.config import load
 
     study = load(config)
     click.echo(f"{config}: ok (config hash {study.hash})")
@@ -38,8 +38,9 @@ def check(config: Path) -> None:
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Deck directory to write.")
 def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, out: Path) -> None:
     """Render SCENE of CONFIG at one sweep point into a self-contained deck directory."""
-    from ..config import load
-    from ..scenes.render import Point, render as render_scene
+    from granuflow.config import load
+    from granuflow.scenes.render import Point
+    from granuflow.scenes.render import render as render_scene
 
     deck = render_scene(load(config), scene, Point(fill, liquid), out, source)
     click.echo(f"rendered {scene} -> {deck}")
@@ -54,7 +55,7 @@ def render(config: Path, scene: str, fill: float, liquid: float | None, source: 
 @click.option("--fresh", is_flag=True, help="Ignore restart files and start from step 0.")
 def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bool) -> None:
     """Run a rendered DECK with LIGGGHTS; resume from its last restart file if it was interrupted."""
-    from ..engine.runner import run as run_deck
+    from granuflow.engine.runner import run as run_deck
 
     record = run_deck(deck, np=np, launcher=launcher, force=force, fresh=fresh)
     end = record.get("markers", {}).get("end", {})
@@ -76,7 +77,7 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
 def bench_timestep(config: Path, fill: float, liquid: float, fractions: str, np: int, workdir: Path,
                    out: Path | None) -> None:
     """Granulation run time against error over timesteps dt = k T_R, and where it becomes unstable."""
-    from ..bench.timestep import run_benchmark
+    from granuflow.bench.timestep import run_benchmark
 
     ks = [float(k) for k in fractions.split(",") if k.strip()]
     click.echo(run_benchmark(config, fill, liquid, ks, workdir, out, np=np), nl=False)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from . import cli
+from granuflow.cli import cli
 
 
 @cli.command()
@@ -16,7 +16,7 @@ from . import cli
 def report(results: Path, out: Path) -> None:
     """Summarise every gsd.csv under RESULTS: d10/d50/d90 and KS/W1 against sieving, plus GSD figures
     per sweep point (all methods), per method (effect of f and of L) and granulated vs control."""
-    from ..comparison import report as make_report
+    from granuflow.report.comparison import report as make_report
 
     table, figs = make_report(results, out)
     click.echo(f"{table} and {len(figs)} figures in {out}")

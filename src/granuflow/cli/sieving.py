@@ -6,8 +6,8 @@ from pathlib import Path
 
 import click
 
-from . import cli
-from .analysis import bench
+from granuflow.cli import cli
+from granuflow.cli.analysis import bench
 
 
 @cli.command()
@@ -23,7 +23,7 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
     """GSD of a finished sieve run DIR: the mass retained on each sieve."""
     import json
 
-    from .. import sieving
+    from granuflow.analysis import sieve as sieving
 
     result = sieving.analyse(run_dir)
     out = out or run_dir / "post" / "gsd.csv"
@@ -54,7 +54,7 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
               help="Markdown table to write (numbers also as JSON beside it).")
 def bench_sieve(config, source, fill, liquid, workdir, seeds, time_limit, np, out):
     """Shaking modes: run time, GSD difference (KS, W1) vs seed scatter, and which mode may be the default."""
-    from ..bench.sieve import run_benchmark, table_markdown, write
+    from granuflow.bench.sieve import run_benchmark, table_markdown, write
 
     res = run_benchmark(config, source, workdir, fill=fill, liquid=liquid,
                         seeds=tuple(int(s) for s in seeds.split(",")), time_limit=time_limit, np=np)

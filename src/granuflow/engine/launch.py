@@ -7,7 +7,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from ..errors import EngineError
+from granuflow.errors import EngineError
 
 ENGINE = "liggghts"
 LAUNCHERS = ("mpirun", "srun", "none")

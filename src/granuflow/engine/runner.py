@@ -19,11 +19,11 @@ import sys
 import time
 from pathlib import Path
 
-from .. import __version__
-from ..errors import DeckError, EngineError
-from ..scenes.deck import COMPLETE, FAILED, now, read_manifest, sha256
-from . import launch
-from .logwatch import LogState, LogWatcher
+from granuflow import __version__
+from granuflow.engine import launch
+from granuflow.engine.logwatch import LogState, LogWatcher
+from granuflow.errors import DeckError, EngineError
+from granuflow.scenes.deck import COMPLETE, FAILED, now, read_manifest, sha256
 
 log = logging.getLogger(__name__)
 LOG = "log.liggghts"

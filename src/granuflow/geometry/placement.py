@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..datafile import GranularData
+from granuflow.io.datafile import GranularData
 
 
 @dataclass(frozen=True)
@@ -89,7 +89,7 @@ def cluster_passing_bound(data: GranularData, liquid: np.ndarray, *, period: flo
     from scipy.sparse.csgraph import connected_components
     from scipy.spatial import cKDTree
 
-    from .. import physics
+    from granuflow import physics
 
     r = data.radius
     pos = data.x.copy()

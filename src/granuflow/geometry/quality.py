@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import DeckError
+from granuflow.errors import DeckError
 
 #: Smallest interior angle we accept (deg); a 2:1 right triangle has 26.6 deg.
 MIN_ANGLE_DEG = 20.0

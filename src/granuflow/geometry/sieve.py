@@ -21,9 +21,9 @@ from dataclasses import asdict, dataclass
 import meshio
 import numpy as np
 
-from ..errors import ConfigError
-from . import quality
-from .drum import write_stl  # noqa: F401  (sieve meshes are written as the drum's)
+from granuflow.errors import ConfigError
+from granuflow.geometry import quality
+from granuflow.geometry.drum import write_stl  # noqa: F401  (sieve meshes are written as the drum's)
 
 #: ISO 3310-1:2016 nominal wire diameter (mm) for square-mesh test sieves, by aperture (mm).
 ISO3310_WIRE_MM = {0.5: 0.315, 1.0: 0.56, 1.4: 0.71, 2.0: 1.0, 2.8: 1.12, 4.0: 1.4, 5.6: 1.6, 8.0: 2.0}

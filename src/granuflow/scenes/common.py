@@ -5,9 +5,9 @@ from __future__ import annotations
 import hashlib
 import math
 
-from .. import physics
-from ..config import Study
-from ..geometry.drum import drum_wall
+from granuflow import physics
+from granuflow.config import Study
+from granuflow.geometry.drum import drum_wall
 
 #: LIGGGHTS atom types. Type 1 must exist and types start at 1.
 FINES, SEEDS, WALL = 1, 2, 3

@@ -24,9 +24,9 @@ from pathlib import Path
 
 import meshio
 
-from .. import __version__
-from ..errors import DeckError
-from ..geometry.drum import write_stl
+from granuflow import __version__
+from granuflow.errors import DeckError
+from granuflow.geometry.drum import write_stl
 
 #: Bump when the deck layout or manifest changes incompatibly.
 DECK_FORMAT = 1

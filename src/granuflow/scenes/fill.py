@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import math
 
-from .. import physics
-from ..config import Study
-from . import common
+from granuflow import physics
+from granuflow.config import Study
+from granuflow.scenes import common
 
 TEMPLATE = "fill.in.j2"
 

@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import Study
-from ..dump import DEFAULT_PAIR_KEYWORDS, pair_column_names
-from ..errors import DeckError
-from . import common
-from .render import completed_source
+from granuflow.config import Study
+from granuflow.errors import DeckError
+from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS, pair_column_names
+from granuflow.scenes import common
+from granuflow.scenes.render import completed_source
 
 TEMPLATE = "granulate.in.j2"
 NEEDS_LIQUID = True
@@ -87,8 +87,8 @@ def prepare(study: Study, point, source: Path | None, deck) -> dict:
 
 def finalize(run_dir: Path, manifest: dict) -> None:
     """Per-atom liquid as a LAMMPS atomfile (`variable q atomfile`): write_data drops it."""
-    from ..datafile import write_atomfile
-    from ..dump import read_state
+    from granuflow.io.datafile import write_atomfile
+    from granuflow.io.dump import read_state
 
     final = read_state(run_dir / "post" / "final.atoms")
     write_atomfile(run_dir / "post" / "final.liquid", final.id, final.liquid,

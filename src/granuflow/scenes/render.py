@@ -10,11 +10,11 @@ from pathlib import Path
 
 import jinja2
 
-from .. import __version__
-from ..config import Study
-from ..errors import DeckError
-from ..resources import template_dir
-from .deck import COMPLETE, DECK_FORMAT, DeckWriter, now, read_manifest, sha256
+from granuflow import __version__
+from granuflow.config import Study
+from granuflow.errors import DeckError
+from granuflow.resources import template_dir
+from granuflow.scenes.deck import COMPLETE, DECK_FORMAT, DeckWriter, now, read_manifest, sha256
 
 #: scene name -> module under granuflow.scenes providing prepare() (and optionally finalize()).
 SCENES = {"fill": "fill", "granulate": "granulate", "sieve": "sieve"}

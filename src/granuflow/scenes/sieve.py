@@ -12,13 +12,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import physics
-from ..config import Study
-from ..datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
-from ..errors import DeckError
-from ..geometry import placement
-from ..geometry import sieve as geom
-from . import common
+from granuflow import physics
+from granuflow.config import Study
+from granuflow.errors import DeckError
+from granuflow.geometry import placement
+from granuflow.geometry import sieve as geom
+from granuflow.io.datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
+from granuflow.scenes import common
 
 TEMPLATE = "sieve.in.j2"
 NEEDS_LIQUID = True
@@ -144,12 +144,12 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
 
 
 def _hash(path: Path) -> str:
-    from .deck import sha256
+    from granuflow.scenes.deck import sha256
     return sha256(path)
 
 
 def prepare(study: Study, point, source, deck) -> dict:
-    from .render import completed_source
+    from granuflow.scenes.render import completed_source
     completed_source(source, "sieve", "granulate")
     data = read_data(Path(source) / "post/final.data")
     ids, liquid = read_atomfile(Path(source) / "post/final.liquid")
@@ -161,7 +161,7 @@ def prepare(study: Study, point, source, deck) -> dict:
 
 def finalize(run_dir: Path, manifest: dict) -> None:
     """The sieving GSD, per-level table and plot in post/ (what `granuflow sieve` also writes)."""
-    from .. import sieving
+    from granuflow.analysis import sieve as sieving
 
     result = sieving.analyse(run_dir)
     mode = manifest["info"]["shaking"]["mode"]

@@ -1,0 +1,361 @@
+"""The liquid-bridge network of one frame: which pairs hold a bridge, and its forces.
+
+Two sources of candidate pairs give the same edge set:
+- ``pairs_from_dump``: the pairs LIGGGHTS lists in a ``compute pair/gran/local`` dump
+  (every touching pair, and every non-touching pair that holds a bridge);
+- ``pairs_from_state``: a KD-tree search on the atom state alone, one tree per size
+  class (2-3x faster than one tree over all sizes, see the analysis notes), over the
+  atoms plus the periodic images of those near a periodic face (open trees, ~1.6x faster
+  than periodic ``boxsize`` trees, which remain for boxes shorter than 4x the reach).
+Either way the bridge test and the forces are then recomputed from the state by
+``granuflow.physics.bridge_forces`` (LIGGGHTS's own definitions), because the dump's
+force is the total (contact + bridge) only.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from granuflow import physics
+from granuflow.errors import ConfigError, DumpError
+from granuflow.io.dump import Frame
+from granuflow.state import ParticleState
+
+log = logging.getLogger(__name__)
+
+#: Pairs handled per call of the force kernel, to bound temporary memory (~0.4 GB at this size).
+CHUNK = 400_000
+
+
+@dataclass(frozen=True)
+class BridgeModel:
+    """Parameters of LIGGGHTS's ``cohesion washino/capillary/viscous`` (defaults: the study, Table 3).
+
+    surface_tension [N/m], viscosity [Pa s], contact_angle [degrees], min_sep_ratio
+    (lubrication cap as a fraction of rEff), max_sep_ratio (LIGGGHTS neighbour cutoff
+    as a multiple of ri + rj), volume_fraction (share of the pair's liquid in a bridge).
+    """
+
+    surface_tension: float = 0.073
+    viscosity: float = 1.0e-3
+    contact_angle: float = 0.0
+    min_sep_ratio: float = 0.02
+    max_sep_ratio: float = 1.1
+    volume_fraction: float = physics.DEFAULT_BRIDGE_VOLUME_FRACTION
+
+    def __post_init__(self):
+        bounds = {"surface_tension": (0, math.inf), "viscosity": (0, math.inf), "contact_angle": (0, 180),
+                  "min_sep_ratio": (0, math.inf), "max_sep_ratio": (1, math.inf), "volume_fraction": (0, 1)}
+        for name, (lo, hi) in bounds.items():
+            value = getattr(self, name)
+            if not (lo <= value <= hi) or (name == "max_sep_ratio" and value == 1):
+                raise ConfigError(f"bridge model {name}={value} is out of range [{lo}, {hi}]")
+
+    @property
+    def theta(self) -> float:
+        """The contact angle LIGGGHTS 3.8.0 uses for a pair of equal angles (radians)."""
+        t = math.radians(self.contact_angle)
+        return float(physics.effective_contact_angle(t, t))
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+@dataclass
+class BridgeNetwork:
+    """One edge per active bridge; i < j are row indices into the state, forces are magnitudes [N]."""
+
+    n_particles: int
+    i: np.ndarray
+    j: np.ndarray
+    id_i: np.ndarray
+    id_j: np.ndarray
+    gap: np.ndarray
+    f_cap: np.ndarray
+    f_visc_n: np.ndarray
+    f_visc_t: np.ndarray
+    f_bridge: np.ndarray
+
+    #: edges.csv columns, in order (the design's contract).
+    COLUMNS = ("id_i", "id_j", "gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")
+
+    def __len__(self) -> int:
+        return len(self.i)
+
+    @property
+    def weight(self) -> np.ndarray:
+        """The study's edge weight |F_cap + F_visc|."""
+        return self.f_bridge
+
+    def table(self) -> dict[str, np.ndarray]:
+        return {c: getattr(self, c) for c in self.COLUMNS}
+
+
+# ---------------------------------------------------------------- candidate pairs
+def canonical_pairs(i: np.ndarray, j: np.ndarray, *extra: np.ndarray):
+    """Pairs as (min, max) rows, duplicates and self-pairs removed, sorted; ``extra`` per-pair
+    arrays follow (first occurrence kept)."""
+    a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
+    n = int(b.max(initial=0)) + 1
+    keep = a != b
+    key = _pair_key(a, b, n)[keep]
+    # sort + neighbour test: numpy 2's hash-based np.unique is ~8x slower here
+    order = np.argsort(key, kind="stable") if extra else None
+    key = key[order] if extra else np.sort(key)
+    first = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, bool)
+    key = key[first]
+    out = _split_key(key, n)
+    return out + tuple(np.asarray(e)[keep][order][first] for e in extra) if extra else out
+
+
+def _pair_key(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:
+    """One int64 per pair (a, b) of rows < n that sorts as (a, b) does: a * 2^32 + b (shifts, not
+    a product and a division) while n <= 2^31, else a * n + b."""
+    if n <= 2**31:
+        key = np.left_shift(a, 32, dtype=np.int64)
+        key |= b
+        return key
+    return a * n + b
+
+
+def _split_key(key: np.ndarray, n: int):
+    if n <= 2**31:
+        return key >> 32, key & 0xFFFFFFFF
+    return key // n, key % n
+
+
+def pairs_from_dump(frame: Frame, state: ParticleState):
+    """Row pairs of the state listed in a pair/gran/local frame (columns id_i, id_j), and
+    LIGGGHTS's own gap (-delta) where the frame has ``delta``, else None."""
+    if frame.timestep != state.timestep:
+        raise DumpError(f"{frame.path}: pair frame is at step {frame.timestep}, atoms at step {state.timestep}")
+    rows_i = state.rows_of(frame.column("id_i").round().astype(np.int64))
+    rows_j = state.rows_of(frame.column("id_j").round().astype(np.int64))
+    if not frame.has("delta"):
+        return (*canonical_pairs(rows_i, rows_j), None)
+    return canonical_pairs(rows_i, rows_j, -frame.column("delta"))
+
+
+def size_classes(radius: np.ndarray, max_classes: int = 8) -> np.ndarray:
+    """Class index per particle: one per distinct radius, or log-spaced bins if polydisperse."""
+    values = _few_distinct(radius, max_classes)
+    if values is not None:  # the same classes as np.unique's inverse, without sorting every radius
+        return np.searchsorted(values, radius) if len(values) > 1 else np.zeros(len(radius), np.intp)
+    values, inverse = np.unique(radius, return_inverse=True)
+    if len(values) <= max_classes:
+        return inverse
+    edges = np.geomspace(values[0], values[-1] * (1 + 1e-12), max_classes + 1)
+    return np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, max_classes - 1)
+
+
+def _few_distinct(values: np.ndarray, limit: int) -> np.ndarray | None:
+    """The sorted distinct values if there are at most ``limit`` (and no NaN), else None."""
+    values = np.asarray(values)
+    if values.dtype.kind != "f" or not len(values):
+        return None
+    found = []
+    rest = values
+    while len(rest) and len(found) < limit:
+        v = rest.min()
+        if v != v:  # NaN
+            return None
+        found.append(v)
+        rest = rest[rest > v]
+    if len(rest):
+        return None
+    return np.array(found)
+
+
+def _tree_coordinates(state: ParticleState, reach: float):
+    """Coordinates >= 0 and a boxsize: periodic axes wrap; others get room so nothing wraps."""
+    box = state.box
+    x = np.array(state.x, float, copy=True)
+    lo_hi = [(x[:, a].min(), x[:, a].max()) if len(x) else (0.0, 0.0) for a in range(3)]
+    for axis in np.flatnonzero(box.periodic_mask):  # Box.wrap, skipped where it changes nothing
+        if not (box.lo[axis] == 0.0 and lo_hi[axis][0] >= 0.0 and lo_hi[axis][1] < box.length[axis]):
+            x[:, axis] = box.lo[axis] + np.mod(x[:, axis] - box.lo[axis], box.length[axis])
+    offset = np.where(box.periodic_mask, box.lo, x.min(axis=0, initial=0.0) if len(x) else 0.0)
+    if np.any(offset != 0.0):
+        x -= offset
+    size = np.where(box.periodic_mask, box.length, 2.0 * (x.max(axis=0, initial=0.0) + 2.0 * reach) + 1.0)
+    np.putmask(x, x >= size, 0.0)  # mod can round up to exactly the period
+    periodic = box.periodic_mask
+    if np.any(reach >= box.length[periodic]):
+        raise ConfigError(f"a periodic box side ({box.length[periodic].min():g} m) is shorter than the largest "
+                          f"bridge reach ({reach:g} m); use the pair dump (--pairs)")
+    if np.any(reach >= 0.5 * box.length[periodic]):
+        # a pair may then bridge two images of each other; the edge is the nearest image
+        log.warning("periodic box side %g m < 2 x bridge reach %g m: only the nearest image of a pair is used",
+                    box.length[periodic].min(), reach)
+    return x, size
+
+
+def _periodic_images(x: np.ndarray, rows: np.ndarray, size: np.ndarray, periodic: np.ndarray, reach: float):
+    """Positions and state rows of the periodic images (shift +-L per periodic axis, all
+    combinations) of the atoms within ``reach`` of a periodic face."""
+    shifts = np.zeros((len(x), 3), np.int8)  # -1, 0, +1 box lengths per axis
+    near = np.zeros(len(x), bool)
+    for axis in np.flatnonzero(periodic):
+        low, high = x[:, axis] < reach, x[:, axis] >= size[axis] - reach
+        shifts[low, axis], shifts[high, axis] = 1, -1
+        near |= low | high
+    cand = np.flatnonzero(near)
+    out_x, out_rows = [], []
+    sel = shifts[cand]
+    for combo in np.ndindex(2, 2, 2):  # which of the axes with a shift are applied
+        if combo == (0, 0, 0):
+            continue
+        use = np.array(combo, bool)
+        ok = np.all(sel[:, use] != 0, axis=1)
+        k = cand[ok]
+        if len(k):
+            out_x.append(x[k] + np.where(use, shifts[k], 0) * size)
+            out_rows.append(rows[k])
+    if not out_x:
+        return np.empty((0, 3)), np.empty(0, np.int64)
+    return np.vstack(out_x), np.concatenate(out_rows)
+
+
+def _tree_pairs(ta: cKDTree, tb: cKDTree, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs closer than r: within one tree (each pair once), or between two (i in ta, j in tb)."""
+    if ta is tb:
+        p = ta.query_pairs(r, output_type="ndarray")
+        return p[:, 0], p[:, 1]
+    p = ta.sparse_distance_matrix(tb, r, output_type="ndarray")
+    return p["i"], p["j"]
+
+
+def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarray, np.ndarray]:
+    """Row pairs whose centres are closer than max_sep_ratio (ri + rj): every pair LIGGGHTS could bridge."""
+    cls = size_classes(state.radius)
+    n_cls = int(cls.max(initial=-1)) + 1
+    rmax = np.array([state.radius[cls == c].max() for c in range(n_cls)])
+    reach = model.max_sep_ratio * 2.0 * rmax.max(initial=0.0)
+    x, size = _tree_coordinates(state, reach)
+    members = [np.flatnonzero(cls == c) for c in range(n_cls)]
+    periodic = state.box.periodic_mask
+    n = len(x)
+    keys = []  # pair keys (see _pair_key) of each class pair's (row, row) pairs
+
+    def add(pi, pj):
+        a, b = np.minimum(pi, pj), np.maximum(pi, pj)
+        keys.append(_pair_key(a.astype(np.int64, copy=False), b.astype(np.int64, copy=False), n)[a != b])
+
+    if len(x) and np.all(4.0 * reach < state.box.length[periodic]):
+        # open trees over the atoms plus periodic images of those within reach of a face:
+        # ~1.5x faster than periodic trees (boxsize), and the same pairs (any image closer
+        # than r to an atom in the box is among the images of atoms within r of a face).
+        # Class b's images reach r(b, b) >= r(a, b) for a <= b (classes ascend in radius): pairs
+        # of classes a < b are searched between the atoms and images of b and the atoms of a
+        extended, rows = [], []
+        for c, m in enumerate(members):
+            xi, ri = _periodic_images(x[m], m, size, periodic, model.max_sep_ratio * 2.0 * rmax[c])
+            pts = np.empty((len(m) + len(xi), 3))
+            np.take(x, m, axis=0, out=pts[:len(m)])
+            pts[len(m):] = xi
+            extended.append(cKDTree(pts, balanced_tree=False, compact_nodes=False))
+            rows.append(np.r_[m, ri])
+        for a in range(n_cls):
+            for b in range(a, n_cls):
+                # atoms and images of class b against the atoms of class a (a == b: the class itself)
+                pi, pj = _tree_pairs(extended[b], extended[a], model.max_sep_ratio * (rmax[a] + rmax[b]))
+                # pairs among images only repeat atom-image ones
+                atom = (pi if a == b else pj) < len(members[a])
+                if not atom.all():
+                    pi, pj = pi[atom], pj[atom]
+                add(rows[b].take(pi), rows[a].take(pj))
+    else:
+        trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
+        for a in range(n_cls):
+            for b in range(a, n_cls):
+                pi, pj = _tree_pairs(trees[a], trees[b], model.max_sep_ratio * (rmax[a] + rmax[b]))
+                add(members[a][pi], members[b][pj])
+    if not keys:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    # the canonical_pairs of every pair found: sorted (min, max) rows, duplicates dropped
+    key = np.sort(np.concatenate(keys) if len(keys) > 1 else keys[0])
+    key = key[np.r_[True, key[1:] != key[:-1]]] if len(key) else key
+    return _split_key(key, n)
+
+
+# ---------------------------------------------------------------- forces
+def pair_forces(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,
+                gap: np.ndarray | None = None) -> dict:
+    """physics.bridge_forces for row pairs (i, j), minimum-image, chunked; force is on i.
+
+    ``gap`` (e.g. LIGGGHTS's -delta from the pair dump) replaces the gap from positions:
+    atom dumps print positions with 6 digits (1e-8 m), and the capillary force jumps at
+    contact (the separated Rabinovich branch tends to (1 + sin^2 alpha) times the touching
+    one), so near-contact pairs need LIGGGHTS's own gap."""
+    parts = list(_force_chunks(state, i, j, model, gap))
+    if not parts:
+        empty = {k: np.empty(0) for k in ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")}
+        return {**empty, "active": np.empty(0, bool), "force": np.empty((0, 3))}
+    out = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    off = ~out["active"]
+    for k in ("f_cap", "f_visc_n", "f_visc_t", "f_bridge", "force"):
+        out[k][off] = 0.0  # as physics.bridge_forces: no force where no bridge
+    return out
+
+
+def _force_chunks(state, i, j, model, gap, active_only=False):
+    """physics.bridge_forces per CHUNK of pairs (see pair_forces): the per-particle fields are
+    packed once into rows (x, v, radius * omega, radius, volume * liquid), so that each chunk
+    takes two gathers, and the kernel runs on components."""
+    n = len(state)
+    packed = np.empty((11, n))
+    packed[0:3] = state.x.T
+    packed[3:6] = state.v.T
+    packed[6:9] = (state.radius[:, None] * state.omega).T
+    packed[9] = state.radius
+    packed[10] = physics.particle_volume(state.radius) * state.liquid
+    lengths = [(axis, state.box.length[axis]) for axis in np.flatnonzero(state.box.periodic_mask)]
+    for s in range(0, len(i), CHUNK):
+        pa = np.take(packed, i[s:s + CHUNK], axis=1)
+        pb = np.take(packed, j[s:s + CHUNK], axis=1)
+        delta = pa[0:3] - pb[0:3]
+        for axis, length in lengths:  # minimum image, as Box.minimum_image
+            d = delta[axis]
+            d -= length * np.round(d / length)
+        ra, rb = pa[9], pb[9]
+        if gap is not None:
+            dist = np.linalg.norm(delta.T, axis=1)
+            delta *= (ra + rb + gap[s:s + CHUNK]) / dist
+        vb = model.volume_fraction * (pa[10] + pb[10])
+        yield physics.bridge_forces_columns(
+            delta, ra, rb, vb, pa[3:6] - pb[3:6], pa[6:9] + pb[6:9],
+            surface_tension=model.surface_tension, viscosity=model.viscosity, theta=model.theta,
+            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio, vectors=not active_only,
+            active_only=active_only)
+
+
+def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,
+                   gap: np.ndarray | None = None) -> BridgeNetwork:
+    """The active bridges among candidate row pairs (i, j) (optional known gaps, see pair_forces)."""
+    keys = ("gap", "f_cap", "f_visc_n", "f_visc_t", "f_bridge")
+    kept = {k: [] for k in ("on",) + keys}
+    for f in _force_chunks(state, i, j, model, gap, active_only=True):  # active rows of each chunk only
+        kept["on"].append(f["active"])
+        for k in keys:
+            kept[k].append(f[k])
+    on = np.concatenate(kept["on"]) if kept["on"] else np.zeros(0, bool)
+    col = {k: np.concatenate(v) if v else np.empty(0) for k, v in kept.items() if k != "on"}
+    if not on.all():
+        i, j = i[on], j[on]
+    return BridgeNetwork(
+        n_particles=len(state), i=i, j=j, id_i=state.id[i], id_j=state.id[j], gap=col["gap"],
+        f_cap=np.abs(col["f_cap"]), f_visc_n=np.abs(col["f_visc_n"]), f_visc_t=col["f_visc_t"],
+        f_bridge=col["f_bridge"])
+
+
+def network_from_state(state: ParticleState, model: BridgeModel, pairs: Frame | None = None) -> BridgeNetwork:
+    """Bridge network with candidates from a pair frame if given, else from the KD-tree."""
+    if pairs is None:
+        return bridge_network(state, *pairs_from_state(state, model), model)
+    i, j, gap = pairs_from_dump(pairs, state)
+    return bridge_network(state, i, j, model, gap)

@@ -1,0 +1,285 @@
+"""Granule sizes and the cumulative granule size distribution (GSD), with distances between GSDs.
+
+Size definitions (all include the particles' radii):
+- Periodic axes are unwrapped per granule by cutting its projection on that axis at
+  the largest gap between particle centres (the wrap-around gap included). That is
+  exact for every granule that does not wrap round the whole period; a granule
+  whose largest gap is below 2.2 r_max is flagged ``spans_period`` (its extent is
+  then a lower bound).
+- Principal extents e1 >= e2 >= e3: the granule's extent along the principal axes of
+  its particle centres (volume-weighted covariance), from min(p - r) to max(p + r).
+- **Sieve-equivalent size** s = e2: the smallest square aperture the granule's
+  principal bounding box passes with its longest axis normal to the mesh.
+  A single sphere gives its diameter.
+- **Volume-equivalent diameter** d_v = (6 V / pi)^(1/3), V = sum of particle volumes.
+
+A GSD is the mass fraction of granules with size <= s (non-decreasing, ending at 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from granuflow.errors import GranuflowError
+from granuflow.state import ParticleState
+
+#: The study's sieve series (mm); 0 is the pan.
+SIEVE_SERIES_MM = (0.0, 0.5, 1.0, 1.41, 2.0, 2.83, 4.0, 5.66, 8.0)
+#: Relative tolerance of "size <= aperture" (a 0.5 mm fine passes the 0.5 mm sieve).
+SIZE_RTOL = 1e-9
+GSD_COLUMNS = ("method", "param", "size_mm", "s_over_df", "cum_mass_fraction")
+
+
+def seed_mask(state: ParticleState, seed_type: int | None = None) -> np.ndarray:
+    """Seeds: atoms of ``seed_type`` or, by default, of the larger size class of a bidisperse bed
+    (radius above the geometric mean of the smallest and largest)."""
+    if seed_type is not None:
+        return state.type == seed_type
+    if not len(state):
+        return np.zeros(0, bool)
+    rmin, rmax = state.radius.min(), state.radius.max()
+    return state.radius > np.sqrt(rmin * rmax) if rmax > 1.5 * rmin else np.zeros(len(state), bool)
+
+
+def _group_starts(sorted_labels: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(np.r_[True, sorted_labels[1:] != sorted_labels[:-1]])
+
+
+def unwrap_periodic(x, labels, box, radius):
+    """Positions unwrapped per granule along periodic axes (largest-gap cut) and the
+    per-granule flag of wrapping round a whole period."""
+    x = np.array(x, float, copy=True)
+    labels = np.asarray(labels)
+    n_gran = int(labels.max(initial=-1)) + 1
+    spans = np.zeros(n_gran, bool)
+    axes = np.flatnonzero(box.periodic_mask)
+    if not len(axes) or not len(labels):
+        return x, spans
+    # singlets are only folded into the box; the cut search runs on granules of 2 or more
+    count = np.bincount(labels, minlength=n_gran)
+    multi = count[labels] > 1
+    rows = np.flatnonzero(multi)
+    single = np.flatnonzero(~multi)
+    lab = labels[rows]
+    by_label = stable_label_order(lab)
+    ls = lab[by_label]
+    starts = _group_starts(ls) if len(ls) else np.zeros(0, np.int64)
+    sizes = np.diff(np.r_[starts, len(ls)])
+    rmax_multi = np.maximum.reduceat(radius[rows][by_label], starts) if len(ls) else np.zeros(0)
+    grouped = rows[by_label]  # rows of the multi-particle granules, granule by granule
+    for axis in axes:
+        period = box.length[axis]
+        c = box.lo[axis] + np.mod(x[:, axis] - box.lo[axis], period)
+        col = c.copy()
+        if len(single):
+            cs1 = c[single]
+            spans[labels[single]] |= (cs1 + period - cs1) < 2.2 * radius[single]
+        if len(rows):
+            # A granule whose wrap-around gap (min + period - max) exceeds its extent max - min
+            # (which bounds every inner gap, also after rounding) is cut there: nothing moves and
+            # no sort is needed. Only the others (granules across a face) are sorted.
+            cg = c[grouped]
+            mn, mx = np.minimum.reduceat(cg, starts), np.maximum.reduceat(cg, starts)
+            wrap_gap = mn + period - mx
+            easy = wrap_gap > mx - mn
+            spans[ls[starts[easy]]] |= wrap_gap[easy] < 2.2 * rmax_multi[easy]
+            if not easy.all():
+                hard = np.flatnonzero(~easy)
+                sel = np.repeat(~easy, sizes)
+                _unwrap_cut(col, spans, grouped[sel], ls[sel], cg[sel], sizes[hard], rmax_multi[hard],
+                            box.lo[axis], period)
+        x[:, axis] = col
+    return x, spans
+
+
+def _unwrap_cut(col, spans, rows, lab, cr, sizes, rmax, lo, period):
+    """The largest-gap cut of granules (rows grouped by granule, ``lab`` non-decreasing,
+    coordinates ``cr``): writes the unwrapped coordinates into col[rows] and ORs the
+    spanning flag into spans."""
+    starts = np.r_[0, np.cumsum(sizes)[:-1]]
+    last = starts + sizes - 1
+    # order by (granule, coordinate): the order among equal coordinates does not change
+    # any gap. One quicksort on granule * 2 + coordinate fraction (the labels stay in
+    # order, so lab is also the sorted label sequence); where rounding could not tell two
+    # coordinates of a granule apart, the exact two-pass sort takes over.
+    order = np.argsort(lab * 2.0 + (cr - lo) / period)
+    cs = cr[order]
+    if not np.all((cs[1:] >= cs[:-1]) | (lab[1:] != lab[:-1])):
+        oc = np.argsort(cr)
+        order = oc[np.argsort(lab[oc], kind="stable")]
+        cs = cr[order]
+    gap = np.empty(len(cs))
+    gap[:-1] = cs[1:] - cs[:-1]
+    gap[last] = cs[starts] + period - cs[last]  # the wrap-around gap sits on each group's last element
+    biggest = np.maximum.reduceat(gap, starts)
+    # the first position of each group's biggest gap; the group's rows up to it move by a period
+    hits = np.flatnonzero(gap == np.repeat(biggest, sizes))
+    cut = hits[np.searchsorted(hits, starts)]
+    moved = cut != last
+    step = np.zeros(len(cs) + 1, np.int8)
+    step[starts[moved]] = 1
+    step[cut[moved] + 1] -= 1
+    shift = np.cumsum(step[:-1], dtype=np.int8).view(bool)
+    col[rows[order]] = cs + period * shift
+    spans[lab[starts]] |= biggest < 2.2 * rmax
+
+
+def stable_label_order(labels: np.ndarray) -> np.ndarray:
+    """np.argsort(labels, kind="stable") for labels in [0, 2^31): one quicksort of
+    label * 2^32 + row (unique keys, so the same order), ~5x faster than the stable sort."""
+    labels = np.asarray(labels)
+    n = len(labels)
+    if n == 0 or n >= 2**32 or labels.dtype.kind not in "iu" or labels.min() < 0 or labels.max() >= 2**31:
+        return np.argsort(labels, kind="stable")
+    key = np.left_shift(labels.astype(np.int64), 32)
+    key |= np.arange(n, dtype=np.int64)
+    key.sort()
+    key &= 0xFFFFFFFF
+    return key.astype(np.intp, copy=False)
+
+
+@dataclass
+class GranuleTable:
+    """Per-granule properties (SI, sizes also in mm); index = granule id."""
+
+    n_particles: np.ndarray
+    n_seeds: np.ndarray
+    mass: np.ndarray
+    liquid_volume: np.ndarray
+    extents: np.ndarray  # (G, 3) principal extents e1 >= e2 >= e3 [m]
+    size: np.ndarray  # sieve-equivalent size e2 [m]
+    volume_diameter: np.ndarray  # [m]
+    spans_period: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.mass)
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """granules.csv: the design's columns first, then extras."""
+        return {
+            "granule": np.arange(len(self)), "n_particles": self.n_particles, "n_seeds": self.n_seeds,
+            "mass": self.mass, "size_mm": self.size * 1e3, "volume_diameter_mm": self.volume_diameter * 1e3,
+            "liquid_volume": self.liquid_volume, "e1_mm": self.extents[:, 0] * 1e3,
+            "e2_mm": self.extents[:, 1] * 1e3, "e3_mm": self.extents[:, 2] * 1e3,
+            "spans_period": self.spans_period.astype(int)}
+
+
+def granule_table(state: ParticleState, labels: np.ndarray, seeds: np.ndarray | None = None) -> GranuleTable:
+    """Mass, counts, liquid, principal extents and sizes of every granule (labels 0..G-1)."""
+    labels = np.asarray(labels, np.int64)
+    g = int(labels.max(initial=-1)) + 1
+    seeds = seed_mask(state) if seeds is None else seeds
+    vol = state.volume()
+    x, spans = unwrap_periodic(state.x, labels, state.box, state.radius)
+    count = np.bincount(labels, minlength=g)
+    vsum = np.bincount(labels, vol, minlength=g)
+    centre = np.column_stack([np.bincount(labels, vol * x[:, a], minlength=g) for a in range(3)]) / vsum[:, None]
+    d = x - centre[labels]
+    cov = np.empty((g, 3, 3))
+    for a in range(3):
+        for b in range(a, 3):
+            cov[:, a, b] = cov[:, b, a] = np.bincount(labels, vol * d[:, a] * d[:, b], minlength=g) / vsum
+    _, axes = np.linalg.eigh(cov)  # columns are principal axes
+    order = stable_label_order(labels)
+    ls = labels[order]
+    starts = _group_starts(ls)
+    # projections row by row, taken in granule order (the axes gather then runs in sequence)
+    proj = np.einsum("ni,nij->nj", d[order], axes[ls])
+    r = state.radius[order, None]
+    lo = np.minimum.reduceat(proj - r, starts, axis=0)
+    hi = np.maximum.reduceat(proj + r, starts, axis=0)
+    extents = -np.sort(-(hi - lo), axis=1)
+    return GranuleTable(
+        n_particles=count, n_seeds=np.bincount(labels, seeds.astype(float), minlength=g).astype(int),
+        mass=np.bincount(labels, state.mass, minlength=g),
+        liquid_volume=np.bincount(labels, vol * state.liquid, minlength=g),
+        extents=extents, size=extents[:, 1], volume_diameter=np.cbrt(6.0 * vsum / np.pi), spans_period=spans)
+
+
+# ---------------------------------------------------------------- distributions
+@dataclass
+class GSD:
+    """A cumulative distribution: mass fraction of granules with size <= size_mm."""
+
+    size_mm: np.ndarray
+    cum_mass_fraction: np.ndarray
+
+    def at(self, size_mm) -> np.ndarray:
+        """F(s) of the right-continuous step function."""
+        k = np.searchsorted(self.size_mm, np.asarray(size_mm) * (1 + SIZE_RTOL), side="right") - 1
+        return np.where(k >= 0, self.cum_mass_fraction[np.clip(k, 0, None)], 0.0)
+
+    def quantile(self, q: float) -> float:
+        """Smallest size with F >= q (mm)."""
+        k = np.searchsorted(self.cum_mass_fraction, q - 1e-12, side="left")
+        return float(self.size_mm[min(k, len(self.size_mm) - 1)])
+
+    def quantiles(self) -> dict[str, float]:
+        return {"d10_mm": self.quantile(0.1), "d50_mm": self.quantile(0.5), "d90_mm": self.quantile(0.9)}
+
+    def on_sieves(self, sieves=None) -> "GSD":
+        """F at each aperture of the sieve series; a last point at the largest granule if it is
+        above the top sieve, so that the table ends at 1."""
+        sieves = np.asarray(SIEVE_SERIES_MM if sieves is None else sieves, float)
+        cum = self.at(sieves)
+        if self.size_mm[-1] > sieves[-1] * (1 + SIZE_RTOL):
+            sieves, cum = np.r_[sieves, self.size_mm[-1]], np.r_[cum, 1.0]
+        return GSD(sieves, cum)
+
+
+def continuous_gsd(size_mm: np.ndarray, mass: np.ndarray) -> GSD:
+    """One point per distinct granule size."""
+    if len(size_mm) == 0 or np.sum(mass) <= 0:
+        raise GranuflowError("cannot make a GSD of no mass")
+    sizes, inverse = np.unique(np.asarray(size_mm, float), return_inverse=True)
+    cum = np.cumsum(np.bincount(inverse, mass)) / np.sum(mass)
+    cum[-1] = 1.0  # exact end despite rounding
+    return GSD(sizes, cum)
+
+
+def sieve_gsd(size_mm: np.ndarray, mass: np.ndarray, sieves=SIEVE_SERIES_MM) -> GSD:
+    """The continuous GSD of (size, mass) on the sieve series (see GSD.on_sieves)."""
+    return continuous_gsd(size_mm, mass).on_sieves(sieves)
+
+
+def gsd_rows(gsd: GSD, method: str, param: str, fine_diameter_mm: float) -> dict[str, np.ndarray]:
+    """gsd.csv columns (the design's contract)."""
+    n = len(gsd.size_mm)
+    return {"method": np.full(n, method), "param": np.full(n, param), "size_mm": gsd.size_mm,
+            "s_over_df": gsd.size_mm / fine_diameter_mm, "cum_mass_fraction": gsd.cum_mass_fraction}
+
+
+def read_gsd_csv(path, method: str | None = None, param: str | None = None) -> tuple[str, GSD, float]:
+    """(label, GSD, d_f in mm) of the one GSD in a gsd.csv (pick one with method/param if it holds several)."""
+    from granuflow.io.tables import read_csv
+
+    t = read_csv(path)
+    n = len(t["method"])
+    sel = np.ones(n, bool)
+    if method:
+        sel &= t["method"] == method
+    if param:
+        sel &= t["param"] == param
+    groups = sorted(set(zip(t["method"][sel], t["param"][sel])))
+    if len(groups) != 1:
+        raise GranuflowError(f"{path}: holds {len(groups)} GSDs {groups}; choose one with --method/--param")
+    size, s_df = t["size_mm"][sel], t["s_over_df"][sel]
+    pos = size > 0
+    if not pos.any():
+        raise GranuflowError(f"{path}: no positive sizes")
+    return f"{groups[0][0]} {groups[0][1]}", GSD(size, t["cum_mass_fraction"][sel]), float(size[pos][0] / s_df[pos][0])
+
+
+# ---------------------------------------------------------------- comparison
+def distances(a: GSD, b: GSD) -> dict[str, float]:
+    """Kolmogorov-Smirnov sup|Fa - Fb| and Wasserstein-1 on ln(size): integral |Fa - Fb| d ln s.
+
+    Sizes <= 0 (the pan) are left out of the log axis; both CDFs are steps between the
+    union of their sizes."""
+    grid = np.union1d(a.size_mm, b.size_mm)
+    grid = grid[grid > 0]
+    diff = np.abs(a.at(grid) - b.at(grid))
+    w1 = float(np.sum(diff[:-1] * np.diff(np.log(grid)))) if len(grid) > 1 else 0.0
+    return {"ks": float(diff.max(initial=0.0)), "w1_log": w1}

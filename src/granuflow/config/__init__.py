@@ -1,0 +1,302 @@
+"""Load a study config, validate it once (schema, then physics), and derive what scenes need.
+
+Validation happens here and nowhere else: everything downstream trusts a `Study`.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import json
+import math
+import re
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import jsonschema
+import yaml
+from scipy.optimize import brentq
+
+from granuflow import physics
+from granuflow.errors import ConfigError
+from granuflow.resources import schema_path
+
+
+# ---------------------------------------------------------------- YAML
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that reads 5.7e6 and 1e-5 as floats (YAML 1.1 wants 5.7e+6)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)?
+    |[-+]?\.[0-9_]+(?:[eE][-+][0-9]+)?|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def read_yaml(text: str):
+    return yaml.load(text, Loader=_Loader)
+
+
+# ---------------------------------------------------------------- schema
+def load_schema() -> dict:
+    return read_yaml(schema_path().read_text())
+
+
+def _resolve(schema: dict, node: dict) -> dict:
+    ref = node.get("$ref")
+    if ref:
+        target = schema
+        for part in ref.lstrip("#/").split("/"):
+            target = target[part]
+        return target
+    return node
+
+
+def _fill_defaults(schema: dict, node: dict, data: dict) -> None:
+    """Insert schema defaults for missing keys, recursively (objects only)."""
+    node = _resolve(schema, node)
+    for key, sub in node.get("properties", {}).items():
+        sub = _resolve(schema, sub)
+        if key not in data and "default" in sub:
+            data[key] = copy.deepcopy(sub["default"])
+        if isinstance(data.get(key), dict) and sub.get("type") == "object":
+            _fill_defaults(schema, sub, data[key])
+
+
+def _key(path) -> str:
+    parts = [str(p) if not isinstance(p, int) else f"[{p}]" for p in path]
+    return ".".join(parts).replace(".[", "[") or "(top level)"
+
+
+def _unit(schema_node: dict) -> str:
+    unit = schema_node.get("unit", "")
+    return f" {unit}" if unit and unit != "-" else ""
+
+
+def _prefix(path) -> str:
+    """The dotted key of ``path`` followed by a dot ("" at the top level), to name a key inside it."""
+    where = _key(path)
+    return "" if where == "(top level)" else where + "."
+
+
+def _describe(error: jsonschema.ValidationError) -> str:
+    """One line: key, bad value, what is allowed."""
+    node = error.schema if isinstance(error.schema, dict) else {}
+    unit = _unit(node)
+    kw, val = error.validator, error.validator_value
+    if kw == "additionalProperties":
+        allowed = sorted(node.get("properties", {}))
+        extra = sorted(set(error.instance) - set(allowed))
+        return f"{_prefix(error.absolute_path)}{extra[0]}: unknown key; allowed keys here: {', '.join(allowed)}"
+    if kw == "required":
+        missing = error.message.split("'")[1]
+        return f"{_prefix(error.absolute_path)}{missing}: required key is missing"
+    key = _key(error.absolute_path)
+    shown = json.dumps(error.instance) if not isinstance(error.instance, (dict, list)) else type(error.instance).__name__
+    templates = {
+        "minimum": ">= {v}{u}",
+        "maximum": "<= {v}{u}",
+        "exclusiveMinimum": "> {v}{u}",
+        "exclusiveMaximum": "< {v}{u}",
+        "type": "a value of type {v}",
+        "minItems": "at least {v} item(s)",
+        "uniqueItems": "no repeated values",
+    }
+    if "allowed" in node:
+        allowed = node["allowed"].replace("\\|", "|")
+    elif kw == "enum":
+        allowed = "one of " + ", ".join(map(str, val))
+    elif kw in templates:
+        allowed = templates[kw].format(v=val, u=unit)
+    else:
+        allowed = error.message
+    return f"{key} = {shown}{unit}: not allowed; allowed: {allowed}"
+
+
+def validate(data: dict, source: str = "config") -> dict:
+    """Schema-validate a raw config dict, fill defaults; raise ConfigError listing every problem."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: expected a YAML mapping of keys, got {type(data).__name__}")
+    schema = load_schema()
+    data = copy.deepcopy(data)
+    _fill_defaults(schema, schema, data)
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(data), key=lambda e: (list(map(str, e.absolute_path)), e.validator))
+    if errors:
+        raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
+    return data
+
+
+# ---------------------------------------------------------------- derived quantities
+def segment_height(radius: float, area: float) -> float:
+    """Height h of the circular segment of `radius` with the given area (bottom of the drum)."""
+    def seg(h):
+        return radius**2 * math.acos((radius - h) / radius) - (radius - h) * math.sqrt(2 * radius * h - h * h) - area
+    return brentq(seg, 0.0, 2.0 * radius)
+
+
+@dataclass(frozen=True)
+class BedCounts:
+    fines: int
+    seeds: int
+
+
+class Study:
+    """A validated config plus the quantities every scene derives from it."""
+
+    def __init__(self, cfg: dict, path: str | Path | None = None):
+        self.cfg = cfg
+        self.path = Path(path) if path else None
+
+    # -------- identity
+    @cached_property
+    def hash(self) -> str:
+        canon = json.dumps(self.cfg, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(canon.encode()).hexdigest()[:16]
+
+    def __getitem__(self, key):
+        return self.cfg[key]
+
+    # -------- geometry and bed
+    @property
+    def radius(self) -> float:
+        return self.cfg["drum"]["diameter"] / 2.0
+
+    @property
+    def drum_volume(self) -> float:
+        return math.pi * self.radius**2 * self.cfg["drum"]["thickness"]
+
+    def species(self, name: str) -> dict:
+        return self.cfg["particles"][name]
+
+    def counts(self, fill: float) -> BedCounts:
+        """Particle numbers for fill level `fill` (bulk packing and seed mass share are assumptions)."""
+        p = self.cfg["particles"]
+        solid = fill * self.drum_volume * p["bulk_packing_fraction"]
+        w = p["seed_mass_fraction"]
+        rho_s, rho_f = p["seeds"]["density"], p["fines"]["density"]
+        mass = solid / (w / rho_s + (1 - w) / rho_f)
+        v_s = physics.particle_volume(p["seeds"]["diameter"] / 2)
+        v_f = physics.particle_volume(p["fines"]["diameter"] / 2)
+        return BedCounts(fines=int((1 - w) * mass / (rho_f * v_f) + 0.5),
+                         seeds=int(w * mass / (rho_s * v_s) + 0.5))
+
+    def insertion_top(self, fill: float) -> float:
+        """y of the top of the loose insertion region (drum centre at the origin)."""
+        c = self.counts(fill)
+        p = self.cfg["particles"]
+        solid = (c.fines * physics.particle_volume(p["fines"]["diameter"] / 2)
+                 + c.seeds * physics.particle_volume(p["seeds"]["diameter"] / 2))
+        area = solid / (self.cfg["simulation"]["insertion_packing"] * self.cfg["drum"]["thickness"])
+        return segment_height(self.radius, area) - self.radius
+
+    def insertion_area_fraction(self, fill: float) -> float:
+        p = self.cfg["particles"]
+        return (fill * p["bulk_packing_fraction"] / self.cfg["simulation"]["insertion_packing"])
+
+    # -------- time
+    def rayleigh_time(self) -> float:
+        """Rayleigh time of the smallest particle, which bounds the timestep."""
+        m = self.cfg["material"]
+        return float(min(
+            physics.rayleigh_time(self.species(s)["diameter"] / 2, self.species(s)["density"],
+                                  m["youngs_modulus"], m["poisson_ratio"])
+            for s in ("fines", "seeds")))
+
+    @property
+    def omega(self) -> float:
+        return 2 * math.pi * self.cfg["drum"]["rpm"] / 60.0
+
+    def granulate_steps(self) -> int:
+        period = 60.0 / self.cfg["drum"]["rpm"]
+        return max(1, round(self.cfg["drum"]["revolutions"] * period / self.cfg["simulation"]["timestep"]))
+
+    def settle_steps(self) -> int:
+        return max(1, round(self.cfg["simulation"]["settle_time"] / self.cfg["simulation"]["timestep"]))
+
+    # -------- sweep
+    def points(self) -> list[tuple[float, float]]:
+        s = self.cfg["sweep"]
+        return [(f, L) for f in s["fill_levels"] for L in s["liquid_contents"]]
+
+    # -------- checks beyond the schema
+    def check_point(self, fill: float, liquid: float | None = None) -> None:
+        """Raise ConfigError if (fill, liquid) cannot be simulated with this study."""
+        problems = self._point_problems(fill, liquid)
+        if problems:
+            raise ConfigError("\n".join(problems))
+
+    def _point_problems(self, fill: float, liquid: float | None, key: str = "fill") -> list[str]:
+        out = []
+        src = self._src()
+        if not 0.005 <= fill <= 0.4:
+            out.append(f"{src}{key} = {fill}: not allowed; allowed: 0.005 <= fill level <= 0.4")
+            return out
+        if liquid is not None and not 0 < liquid <= 1:
+            out.append(f"{src}liquid = {liquid}: not allowed; allowed: 0 < liquid content <= 1 (volume fraction)")
+        frac = self.insertion_area_fraction(fill)
+        if frac > 0.9:
+            top = 0.9 * self.cfg["simulation"]["insertion_packing"] / self.cfg["particles"]["bulk_packing_fraction"]
+            out.append(f"{src}{key} = {fill}: the loose bed to insert would fill {frac:.0%} of the drum; "
+                       f"allowed: fill level <= {top:.3g} with simulation.insertion_packing = "
+                       f"{self.cfg['simulation']['insertion_packing']}")
+            return out
+        c = self.counts(fill)
+        if c.seeds < 1 or c.fines < 1:
+            out.append(f"{src}{key} = {fill}: gives {c.seeds} seeds and {c.fines} fines in this drum; "
+                       "allowed: a fill level that gives at least one particle of each kind")
+        return out
+
+    def _src(self) -> str:
+        return f"{self.path}: " if self.path else ""
+
+    def semantic_problems(self) -> list[str]:
+        cfg, src = self.cfg, self._src()
+        out = []
+        sim, drum, p = cfg["simulation"], cfg["drum"], cfg["particles"]
+        d_f, d_s = p["fines"]["diameter"], p["seeds"]["diameter"]
+        if d_f >= d_s:
+            out.append(f"{src}particles.fines.diameter = {d_f} m: not allowed; allowed: < particles.seeds.diameter = {d_s} m")
+        t_r = self.rayleigh_time()
+        dt, frac = sim["timestep"], sim["max_rayleigh_fraction"]
+        if dt > frac * t_r:
+            out.append(f"{src}simulation.timestep = {dt:g} s is {dt / t_r:.2f} of the smallest particle's "
+                       f"Rayleigh time ({t_r:.3g} s); allowed: <= {frac} x T_R = {frac * t_r:.3g} s "
+                       "(simulation.max_rayleigh_fraction)")
+        d_max = max(d_f, d_s)
+        if drum["diameter"] < 10 * d_max:
+            out.append(f"{src}drum.diameter = {drum['diameter']} m: too small for {d_max} m particles; "
+                       f"allowed: >= 10 particle diameters = {10 * d_max:g} m")
+        reach = d_max * cfg["liquid"]["max_separation_ratio"] + sim["skin"]
+        if drum["thickness"] < 2 * reach:
+            out.append(f"{src}drum.thickness = {drum['thickness']} m: a particle would meet its own periodic image; "
+                       f"allowed: >= 2 x (largest diameter x max_separation_ratio + skin) = {2 * reach:.4g} m")
+        if drum["chord_tolerance"] > 0.05 * drum["diameter"]:
+            out.append(f"{src}drum.chord_tolerance = {drum['chord_tolerance']} m: not allowed; "
+                       f"allowed: <= 5 % of drum.diameter = {0.05 * drum['diameter']:g} m")
+        if not out:
+            for i, f in enumerate(cfg["sweep"]["fill_levels"]):
+                out += self._point_problems(f, None, key=f"sweep.fill_levels[{i}]")
+        return out
+
+
+def load(path: str | Path) -> Study:
+    """Read, validate and derive a study; raise ConfigError naming key, value and allowed range."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read config ({exc.strerror})") from None
+    try:
+        raw = read_yaml(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ConfigError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    study = Study(validate(raw, source=str(path)), path)
+    problems = study.semantic_problems()
+    if problems:
+        raise ConfigError("\n".join(problems))
+    return study

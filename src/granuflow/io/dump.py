@@ -1,0 +1,424 @@
+"""LIGGGHTS text dumps: atom ``custom`` dumps and ``dump local`` of ``compute pair/gran/local``.
+
+One reader class per dump format, registered in ``READERS`` by the header item
+that names its columns (``ATOMS`` or ``ENTRIES``). A reader indexes the frames of
+a file lazily (byte offsets of ``ITEM: TIMESTEP``) and parses a frame only when
+asked, in one vectorised call; particle counts may differ between frames.
+Columns are found by the names in each frame's header, in any order. ``.gz``
+files are decompressed into memory once.
+
+A frame that is truncated or has a line with the wrong number of values raises
+DumpError naming the file, the frame (index and step) and the line, never a
+silently shorter array.
+"""
+
+from __future__ import annotations
+
+import gzip
+import mmap
+import re
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from granuflow import physics
+from granuflow.errors import DumpError
+from granuflow.state import Box, ParticleState
+
+# ---------------------------------------------------------------- column names
+#: Atom-dump header names (LIGGGHTS spelling) -> canonical field name.
+ATOM_ALIASES = {
+    "f_surfaceLiquidContent[0]": "liquid",
+    "f_surfaceLiquidContent": "liquid",
+    "surfaceLiquidContent": "liquid",
+    "xu": "x", "yu": "y", "zu": "z",
+    "omega_x": "omegax", "omega_y": "omegay", "omega_z": "omegaz",
+}
+
+#: compute pair/gran/local keywords in the fixed order LIGGGHTS writes them, with the
+#: names we give their columns. ``history`` has a model-dependent width (None).
+PAIR_GRAN_LOCAL_LAYOUT = {
+    "pos": ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j"],
+    "vel": ["vx_i", "vy_i", "vz_i", "vx_j", "vy_j", "vz_j"],
+    "id": ["id_i", "id_j", "periodic"],
+    "force": ["fx", "fy", "fz"],
+    "force_normal": ["fnx", "fny", "fnz"],
+    "force_tangential": ["ftx", "fty", "ftz"],
+    "torque": ["tx", "ty", "tz"],
+    "torque_normal": ["tnx", "tny", "tnz"],
+    "torque_tangential": ["ttx", "tty", "ttz"],
+    "history": None,
+    "contactArea": ["contact_area"],
+    "delta": ["delta"],
+    "heatFlux": ["heat_flux"],
+    "contactPoint": ["cpx", "cpy", "cpz"],
+    "ms_id": ["ms_id_i", "ms_id_j"],
+}
+#: The keyword list the granulate scene (and most LIGGGHTS examples) use: 33 columns
+#: with hertz/history + washino (4 history values).
+DEFAULT_PAIR_KEYWORDS = ("pos", "vel", "id", "force", "force_normal", "force_tangential",
+                         "torque", "history", "contactArea", "delta")
+
+_COMPUTE_COLUMN = re.compile(r"^c_[^\[\]]+\[(\d+)\]$")
+
+
+def pair_column_names(keywords, n_columns: int) -> list[str]:
+    """Names of the ``n_columns`` columns that ``compute pair/gran/local KEYWORDS`` writes.
+
+    Keywords are put in LIGGGHTS's fixed output order; ``history`` takes the columns
+    the others leave (LIGGGHTS gives no error for a missing column, so the count is checked).
+    """
+    if isinstance(keywords, str):
+        keywords = keywords.split()
+    unknown = [k for k in keywords if k not in PAIR_GRAN_LOCAL_LAYOUT]
+    if unknown:
+        raise DumpError(f"unknown pair/gran/local keyword(s) {unknown}; "
+                        f"known: {' '.join(PAIR_GRAN_LOCAL_LAYOUT)}")
+    ordered = [k for k in PAIR_GRAN_LOCAL_LAYOUT if k in keywords]
+    fixed = sum(len(PAIR_GRAN_LOCAL_LAYOUT[k]) for k in ordered if k != "history")
+    n_history = n_columns - fixed
+    if ("history" in ordered and n_history < 0) or ("history" not in ordered and n_history != 0):
+        raise DumpError(f"{n_columns} pair columns do not fit keywords '{' '.join(ordered)}' "
+                        f"({fixed} columns{' + history' if 'history' in ordered else ''})")
+    names: list[str] = []
+    for k in ordered:
+        names += [f"history_{h}" for h in range(n_history)] if k == "history" else PAIR_GRAN_LOCAL_LAYOUT[k]
+    return names
+
+
+# ---------------------------------------------------------------- frames
+@dataclass
+class Frame:
+    """One parsed frame: header values and a float table with one row per atom or entry."""
+
+    path: str
+    index: int
+    timestep: int
+    box: Box
+    columns: list[str]
+    data: np.ndarray
+
+    def __len__(self) -> int:
+        return self.data.shape[0]
+
+    def has(self, name: str) -> bool:
+        return name in self.columns
+
+    def column(self, name: str) -> np.ndarray:
+        try:
+            return self.data[:, self.columns.index(name)]
+        except ValueError:
+            raise DumpError(f"{self.path}: frame {self.index} (step {self.timestep}) has no column "
+                            f"'{name}'; columns: {' '.join(self.columns)}") from None
+
+    def columns3(self, names) -> np.ndarray:
+        """Several columns as one (n, k) array (one gather; column_stack is 3x slower)."""
+        for n in names:
+            if n not in self.columns:
+                self.column(n)  # raises with the column list
+        idx = [self.columns.index(n) for n in names]
+        k = idx[0]
+        if idx == list(range(k, k + len(idx))):
+            return np.ascontiguousarray(self.data[:, k:k + len(idx)])
+        return self.data[:, idx]
+
+
+# ---------------------------------------------------------------- the fast table parser
+#: Parse frame bodies with polars when it is installed (~3x numpy's fromstring on %g text,
+#: same values: both round correctly). Any frame it does not parse cleanly (ragged rows,
+#: runs of spaces, bad tokens, a wrong row count) goes to the numpy path, which also
+#: writes the error messages.
+FAST_PARSER = True
+#: Bodies shorter than this are not worth polars' start-up.
+FAST_PARSER_MIN_BYTES = 1 << 16
+
+
+def _fast_table(block, count: int, ncol: int) -> np.ndarray | None:
+    """(count, ncol) float table of a frame body, or None where the numpy path must decide."""
+    if count == 0 or ncol == 0 or len(block) < FAST_PARSER_MIN_BYTES:
+        return None
+    try:
+        import polars as pl
+    except ImportError:
+        return None
+    first = block[:block.find(b"\n")] if b"\n" in block[:1 << 20] else None
+    if not first:
+        return None
+    # LIGGGHTS ends every row with a space: one empty field more than the header names
+    trailing = first.endswith(b" ")
+    width = ncol + trailing
+    if len(first.split(b" ")) != width or block.count(b"\n") + (not block.endswith(b"\n")) != count:
+        return None
+    try:
+        df = pl.read_csv(block, has_header=False, separator=" ",
+                         schema={f"c{k}": pl.Float64 for k in range(width)})
+    except Exception:  # noqa: BLE001 - any failure is decided (and reported) by the numpy path
+        return None
+    if df.height != count:
+        return None
+    if trailing:
+        if df.get_column(f"c{ncol}").null_count() != count:
+            return None
+        df = df.drop(f"c{ncol}")
+    if any(n for n in df.null_count().row(0)):
+        return None
+    return df.to_numpy()
+
+
+# ---------------------------------------------------------------- readers
+class DumpReader:
+    """Lazy multi-frame reader of one LIGGGHTS text dump; subclasses say how columns are named."""
+
+    item = ""  # the header item that names the columns: "ATOMS" or "ENTRIES"
+
+    def __init__(self, path: str | Path):
+        self.path = str(path)
+        self._buf = None
+        self._offsets: list[int] | None = None
+
+    # -- file access
+    def _buffer(self):
+        if self._buf is None:
+            try:
+                if self.path.endswith(".gz"):
+                    with gzip.open(self.path, "rb") as fh:
+                        self._buf = fh.read()
+                else:
+                    with open(self.path, "rb") as fh:
+                        size = fh.seek(0, 2)
+                        self._buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
+            except (OSError, EOFError) as exc:
+                raise DumpError(f"{self.path}: cannot read ({exc})") from None
+        return self._buf
+
+    def _frame_offsets(self) -> list[int]:
+        if self._offsets is None:
+            buf, marker, out, pos = self._buffer(), b"ITEM: TIMESTEP", [], 0
+            while (pos := buf.find(marker, pos)) >= 0:
+                out.append(pos)
+                pos += len(marker)
+            if not out:
+                raise DumpError(f"{self.path}: no 'ITEM: TIMESTEP' found; not a LIGGGHTS dump")
+            self._offsets = out
+        return self._offsets
+
+    def __len__(self) -> int:
+        return len(self._frame_offsets())
+
+    def __iter__(self):
+        for k in range(len(self)):
+            yield self[k]
+
+    def __getitem__(self, k: int) -> Frame:
+        offsets = self._frame_offsets()
+        k = range(len(offsets))[k]  # negative indices, IndexError
+        end = offsets[k + 1] if k + 1 < len(offsets) else len(self._buffer())
+        return self._parse(k, offsets[k], end)
+
+    def timesteps(self) -> list[int]:
+        return [self._header(k, off)[0] for k, off in enumerate(self._frame_offsets())]
+
+    def frame_at_step(self, step: int) -> Frame:
+        steps = self.timesteps()
+        if step not in steps:
+            raise DumpError(f"{self.path}: no frame at step {step}; steps are {steps[:3]}...{steps[-3:]}")
+        return self[steps.index(step)]
+
+    # -- parsing
+    def _line_no(self, offset: int) -> int:
+        return self._buffer()[:offset].count(b"\n") + 1 if offset else 1
+
+    def _fail(self, k: int, offset: int, step, what: str):
+        raise DumpError(f"{self.path}: frame {k} (step {step}), line {self._line_no(offset)}: {what}")
+
+    def _header(self, k: int, start: int):
+        """(timestep, count, box, columns, data offset) of frame k starting at ``start``."""
+        buf, lines, pos = self._buffer(), [], start
+        for _ in range(9):
+            nl = buf.find(b"\n", pos)
+            if nl < 0:
+                self._fail(k, pos, "?", "file ends inside the frame header")
+            lines.append((pos, buf[pos:nl].decode("ascii", "replace").strip()))
+            pos = nl + 1
+        (_, l0), (o1, l1), (o2, l2), (o3, l3), (o4, l4) = lines[:5]
+        try:
+            step = int(l1)
+        except ValueError:
+            self._fail(k, o1, "?", f"timestep '{l1}' is not an integer")
+        if not l2.startswith("ITEM: NUMBER OF"):
+            self._fail(k, o2, step, f"expected 'ITEM: NUMBER OF ...', found '{l2}'")
+        try:
+            count = int(l3)
+        except ValueError:
+            self._fail(k, o3, step, f"count '{l3}' is not an integer")
+        if not l4.startswith("ITEM: BOX BOUNDS"):
+            self._fail(k, o4, step, f"expected 'ITEM: BOX BOUNDS', found '{l4}'")
+        flags = l4.split()[3:]
+        if flags and flags[0] in ("xy", "xz", "yz"):
+            self._fail(k, o4, step, "triclinic boxes are not supported")
+        bounds = []
+        for off, text in lines[5:8]:
+            try:
+                bounds.append([float(t) for t in text.split()[:2]])
+            except ValueError:
+                self._fail(k, off, step, f"box bounds '{text}' are not numbers")
+        periodic = tuple(f == "pp" for f in (flags + ["ff"] * 3)[:3])
+        b = np.array(bounds)
+        box = Box(b[:, 0], b[:, 1], periodic)
+        o8, l8 = lines[8]
+        head = f"ITEM: {self.item}"
+        if not l8.startswith(head):
+            self._fail(k, o8, step, f"expected '{head} ...' (is this a {self.item.lower()} dump?), found '{l8}'")
+        return step, count, box, l8.split()[2:], pos
+
+    def _parse(self, k: int, start: int, end: int) -> Frame:
+        step, count, box, header_cols, data_start = self._header(k, start)
+        block = self._buffer()[data_start:end]
+        ncol = len(header_cols)
+        data = _fast_table(block, count, ncol) if FAST_PARSER else None
+        if data is not None:
+            return Frame(self.path, k, step, box, self.column_names(header_cols), data)
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # numpy may only warn on a bad token; the count check catches it
+                values = np.fromstring(block, sep=" ") if block else np.empty(0)
+        except ValueError:  # numpy 2 raises on a token that is not a number
+            values = np.empty(0)
+        n_lines = block.count(b"\n") + (0 if not block or block.endswith(b"\n") else 1)
+        if values.size != count * ncol or n_lines != count:
+            self._locate_error(k, step, data_start, block, count, ncol)
+        data = values.reshape(count, ncol)
+        return Frame(self.path, k, step, box, self.column_names(header_cols), data)
+
+    def _locate_error(self, k, step, data_start, block, count, ncol):
+        """Slow path, only on a bad frame: find the first line that breaks the table."""
+        lines = bytes(block).split(b"\n")
+        if lines and lines[-1] == b"":
+            lines.pop()
+        offset = data_start
+        for row, line in enumerate(lines):
+            tokens = line.split()
+            if len(tokens) != ncol:
+                self._fail(k, offset, step, f"row {row + 1} has {len(tokens)} values, expected {ncol}")
+            try:
+                [float(t) for t in tokens]
+            except ValueError:
+                self._fail(k, offset, step, f"row {row + 1} holds a value that is not a number")
+            offset += len(line) + 1
+            if row + 1 == count and row + 1 < len(lines):
+                self._fail(k, offset, step, f"more rows than the {count} the header announces")
+        self._fail(k, offset, step, f"truncated: header announces {count} rows, found {len(lines)}")
+
+    def column_names(self, header_cols: list[str]) -> list[str]:
+        return header_cols
+
+
+class AtomDumpReader(DumpReader):
+    """``dump custom`` of atoms; LIGGGHTS names are mapped to canonical ones (ATOM_ALIASES)."""
+
+    item = "ATOMS"
+
+    def column_names(self, header_cols):
+        return [ATOM_ALIASES.get(c, c) for c in header_cols]
+
+
+class PairDumpReader(DumpReader):
+    """``dump local`` of ``compute pair/gran/local``: ``c_ID[k]`` decoded from the keyword list."""
+
+    item = "ENTRIES"
+
+    def __init__(self, path, keywords=DEFAULT_PAIR_KEYWORDS):
+        super().__init__(path)
+        self.keywords = keywords.split() if isinstance(keywords, str) else list(keywords)
+
+    def column_names(self, header_cols):
+        if all(_COMPUTE_COLUMN.match(c) for c in header_cols):
+            names = pair_column_names(self.keywords, len(header_cols))
+            # columns may be a selection c_ID[k] of the compute's output, in any order
+            try:
+                return [names[int(_COMPUTE_COLUMN.match(c).group(1)) - 1] for c in header_cols]
+            except IndexError:
+                raise DumpError(f"{self.path}: column {header_cols} beyond the compute's output") from None
+        return header_cols  # already named (e.g. written by granuflow or a renamed dump)
+
+
+#: Dump formats by name.
+READERS: dict[str, type[DumpReader]] = {"atom": AtomDumpReader, "pair": PairDumpReader}
+
+
+def open_dump(path: str | Path, format: str | None = None, **kwargs) -> DumpReader:
+    """A reader for ``path``; ``format`` ('atom' | 'pair') is sniffed from the first header if omitted."""
+    if format is None:
+        probe = AtomDumpReader(path)
+        head = bytes(probe._buffer()[:4096])
+        format = "pair" if b"ITEM: ENTRIES" in head else "atom"
+    if format not in READERS:
+        raise DumpError(f"unknown dump format '{format}'; use one of {', '.join(READERS)}")
+    return READERS[format](path, **kwargs)
+
+
+# ---------------------------------------------------------------- frame -> state
+def state_from_frame(frame: Frame, density: float | None = None) -> ParticleState:
+    """ParticleState from an atom frame. Missing v/omega/liquid are zero; a missing mass
+    needs ``density`` (kg/m^3); ``diameter`` stands in for ``radius``."""
+    n = len(frame)
+
+    def optional(names):
+        return frame.columns3(names) if all(frame.has(c) for c in names) else np.zeros((n, len(names)))
+
+    if frame.has("radius"):
+        radius = frame.column("radius")
+    elif frame.has("diameter"):
+        radius = 0.5 * frame.column("diameter")
+    else:
+        frame.column("radius")  # raises with the column list
+    if frame.has("mass"):
+        mass = frame.column("mass")
+    elif density is not None:
+        mass = density * physics.particle_volume(radius)
+    else:
+        raise DumpError(f"{frame.path}: frame {frame.index} has no 'mass' column; pass a density")
+    x = frame.columns3(("x", "y", "z"))
+    return ParticleState(
+        id=frame.column("id").astype(np.int64),
+        type=frame.column("type").astype(np.int64) if frame.has("type") else np.ones(n, np.int64),
+        radius=np.ascontiguousarray(radius), mass=np.ascontiguousarray(mass), x=x,
+        v=optional(("vx", "vy", "vz")), omega=optional(("omegax", "omegay", "omegaz")),
+        liquid=frame.column("liquid").copy() if frame.has("liquid") else np.zeros(n),
+        box=frame.box, timestep=frame.timestep)
+
+
+def read_state(path: str | Path, frame: int = -1, density: float | None = None) -> ParticleState:
+    """The particle state in frame ``frame`` (default: last) of an atom dump."""
+    return state_from_frame(AtomDumpReader(path)[frame], density)
+
+
+# ---------------------------------------------------------------- writing (tests, benchmark)
+def _box_lines(box: Box) -> str:
+    flags = " ".join("pp" if p else "ff" for p in box.periodic)
+    rows = "".join(f"{lo:.16g} {hi:.16g}\n" for lo, hi in zip(box.lo, box.hi))
+    return f"ITEM: BOX BOUNDS {flags}\n{rows}"
+
+
+def format_frame(item: str, timestep: int, box: Box, columns, data: np.ndarray, fmt: str | list[str] = "%.10g") -> str:
+    """One frame as LIGGGHTS writes it (``item`` is 'ATOMS' or 'ENTRIES')."""
+    import io
+
+    count = "ATOMS" if item == "ATOMS" else "ENTRIES"
+    out = io.StringIO()
+    out.write(f"ITEM: TIMESTEP\n{timestep}\nITEM: NUMBER OF {count}\n{len(data)}\n")
+    out.write(_box_lines(box))
+    out.write(f"ITEM: {item} {' '.join(columns)}\n")
+    if len(data):
+        np.savetxt(out, np.asarray(data, float), fmt=fmt)
+    return out.getvalue()
+
+
+def write_dump(path: str | Path, item: str, frames, fmt: str | list[str] = "%.10g") -> None:
+    """Write frames [(timestep, box, columns, data), ...]; ``.gz`` compresses."""
+    opener = gzip.open if str(path).endswith(".gz") else open
+    with opener(path, "wt") as fh:
+        for timestep, box, columns, data in frames:
+            fh.write(format_frame(item, timestep, box, columns, data, fmt))

@@ -1,0 +1,130 @@
+"""Real LIGGGHTS runs of the smoke case: fill, then granulate."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from conftest import SMOKE_FILL, SMOKE_LIQUID
+
+from granuflow.errors import DeckError
+from granuflow.io.dump import open_dump, read_state
+from granuflow.scenes.render import Point, render
+
+
+def test_fill_counts_match_config_and_bed_settles(fill_run, smoke_study):
+    want = smoke_study.counts(SMOKE_FILL)
+    s = read_state(fill_run / "post" / "final.atoms")
+    assert abs(np.sum(s.type == 1) - want.fines) <= 1
+    assert abs(np.sum(s.type == 2) - want.seeds) <= 1
+    done = json.loads((fill_run / "run.complete.json").read_text())
+    assert done["markers"]["end"]["reason"] in ("steady", "time_limit")
+    assert float(done["markers"]["end"]["vrms"]) < 0.05
+    # a settled bed lies in the drum's lower half, inside the wall
+    r = np.hypot(s.x[:, 0], s.x[:, 1])
+    assert np.all(r + s.radius <= smoke_study.radius * 1.001)
+    assert np.mean(s.x[:, 1]) < -0.3 * smoke_study.radius
+    # radii from the config
+    assert set(np.round(s.radius * 2e3, 6)) == {1.0, 2.0}
+
+
+def test_granulate_wets_only_the_seeds_with_L(granulate_run):
+    s = read_state(granulate_run / "post" / "start.atoms")
+    assert np.all(s.liquid[s.type == 2] == pytest.approx(SMOKE_LIQUID, rel=1e-12))
+    assert np.all(s.liquid[s.type == 1] == 0.0)
+
+
+def test_wall_particles_move_with_the_drum(granulate_run, smoke_study):
+    s = read_state(granulate_run / "post" / "final.atoms")
+    r = np.hypot(s.x[:, 0], s.x[:, 1])
+    near = r + s.radius > smoke_study.radius - 0.3e-3
+    assert near.sum() >= 10
+    v_t = (s.x[near, 0] * s.v[near, 1] - s.x[near, 1] * s.v[near, 0]) / r[near]  # > 0: counter-clockwise
+    wall = smoke_study.omega * smoke_study.radius
+    assert 0.4 * wall < v_t.mean() < 1.1 * wall
+
+
+def test_dumps_have_the_columns_later_stages_need(granulate_run):
+    atoms = open_dump(granulate_run / "post" / "final.atoms")[-1]
+    for col in ("id", "type", "radius", "mass", "x", "y", "z", "vx", "vy", "vz", "omegax", "omegay", "omegaz",
+                "liquid"):
+        assert atoms.has(col), col
+    pairs = open_dump(granulate_run / "post" / "final.pairs", "pair")[-1]
+    assert pairs.data.shape[1] == 33
+    ids = pairs.column("id_i")
+    assert np.all(ids == np.round(ids)) and ids.min() >= 1
+    assert (pairs.column("delta") < 0).any(), "bridge-only pairs are listed"
+    state_ids = set(read_state(granulate_run / "post" / "final.atoms").id)
+    assert set(ids.astype(int)) <= state_ids
+
+
+def test_granulate_carries_state_for_later_scenes(granulate_run):
+    data = (granulate_run / "post" / "final.data").read_text()
+    assert "Atoms" in data and "Velocities" in data
+    lines = (granulate_run / "post" / "final.liquid").read_text().splitlines()
+    n = int(lines[1])
+    liquid = dict(tuple(map(float, line.split())) for line in lines[2:])
+    final = read_state(granulate_run / "post" / "final.atoms")
+    assert n == len(final) == len(liquid)
+    assert all(liquid[float(i)] == q for i, q in zip(final.id, final.liquid))
+    # liquid is conserved by bridge rupture transfers (to the dump's printed precision)
+    vol = 4 / 3 * np.pi * final.radius**3
+    start = read_state(granulate_run / "post" / "start.atoms")
+    assert np.sum(vol * final.liquid) == pytest.approx(np.sum(4 / 3 * np.pi * start.radius**3 * start.liquid),
+                                                        rel=1e-4)
+
+
+def test_manifest_records_what_was_rendered_from_what(granulate_run, fill_run, smoke_study):
+    m = json.loads((granulate_run / "manifest.json").read_text())
+    assert m["scene"] == "granulate" and m["point"] == {"fill": SMOKE_FILL, "liquid": SMOKE_LIQUID}
+    assert m["config"]["hash"] == smoke_study.hash
+    assert m["source"]["dir"] == str(fill_run.resolve())
+    assert set(m["files"]) >= {"in.liggghts", "in.resume.liggghts", "meshes/drum.stl", "inputs/bed.data"}
+    deck = (granulate_run / "in.liggghts").read_text()
+    assert f"surfaceLiquidContent {SMOKE_LIQUID!r}" in deck
+    assert "cohesion washino/capillary/viscous" in deck
+    assert "cohesion" not in (fill_run / "in.liggghts").read_text()  # the dry fill skips the bridge model
+
+
+def test_granulate_needs_a_completed_fill(smoke_study, fill_run, granulate_run, tmp_path):
+    with pytest.raises(DeckError, match="pass --from DIR"):
+        render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g")
+    with pytest.raises(DeckError, match="is a 'granulate' run; scene 'granulate' needs a 'fill' run"):
+        render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g", source=granulate_run)
+    with pytest.raises(DeckError, match="needs --liquid"):
+        render(smoke_study, "granulate", Point(SMOKE_FILL), tmp_path / "g", source=fill_run)
+    fresh = tmp_path / "fill"
+    render(smoke_study, "fill", Point(SMOKE_FILL), fresh)
+    with pytest.raises(DeckError, match="has not completed"):
+        render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g", source=fresh)
+    assert not (tmp_path / "g").exists()
+    assert not list(tmp_path.glob(".g.*")), "no staging directory left behind"
+
+
+def test_granulate_refuses_a_bed_filled_with_other_particles(fill_run, smoke_raw, tmp_path):
+    from granuflow import config
+
+    smoke_raw["particles"]["seeds"]["density"] = 1500
+    other = config.Study(config.validate(smoke_raw))
+    with pytest.raises(DeckError, match=r"was filled with other particles settings \(seeds\); re-run the fill"):
+        render(other, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g", source=fill_run)
+
+
+def test_moving_mesh_rotation_turns_the_bed_too(fill_run, smoke_raw, tmp_path):
+    from granuflow import config
+    from granuflow.engine.runner import run
+
+    smoke_raw["drum"]["rotation"] = "moving_mesh"
+    study = config.Study(config.validate(smoke_raw))
+    deck = tmp_path / "g"
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    text = (deck / "in.liggghts").read_text()
+    assert "move/mesh mesh drum rotate origin 0. 0. 0. axis 0. 0. 1. period 1.0" in text
+    assert "surface_ang_vel" not in text
+    run(deck)
+    s = read_state(deck / "post" / "final.atoms")
+    r = np.hypot(s.x[:, 0], s.x[:, 1])
+    near = r + s.radius > study.radius - 0.3e-3
+    v_t = (s.x[near, 0] * s.v[near, 1] - s.x[near, 1] * s.v[near, 0]) / r[near]
+    assert 0.4 * study.omega * study.radius < v_t.mean() < 1.1 * study.omega * study.radius

@@ -1,0 +1,227 @@
+"""DEM sieving with real LIGGGHTS on tiny states: passing, retention, clumps, mass, Froude, the GSD, end to end."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granuflow import config
+from granuflow.analysis import sieve as sieving
+from granuflow.cli import main
+from granuflow.engine import launch
+from granuflow.engine.runner import run
+from granuflow.errors import DeckError
+from granuflow.io.datafile import GranularData, write_atomfile, write_data
+from granuflow.io.dump import read_state
+from granuflow.scenes import sieve as scene
+from granuflow.scenes.deck import COMPLETE, DECK_FORMAT, DeckWriter
+from granuflow.scenes.render import Point, environment, render
+
+T = 5e-3
+pytestmark = pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGGGHTS not installed")
+
+
+def study_with(smoke_raw, **sieve):
+    raw = {**smoke_raw, "sieve": {**smoke_raw.get("sieve", {}), **sieve}}
+    return config.Study(config.validate(raw))
+
+
+def state(diameters, positions, types=None) -> GranularData:
+    n = len(diameters)
+    d = np.asarray(diameters, float)
+    return GranularData(box=np.array([[-0.02, 0.02], [-0.02, 0.02], [0.0, T]]), n_types=3, ids=np.arange(1, n + 1),
+                        types=np.asarray(types if types is not None else np.where(d > 1.5e-3, 2, 1)),
+                        diameter=d, density=np.full(n, 2900.0), x=np.asarray(positions, float),
+                        image=np.zeros((n, 3), int), v=np.zeros((n, 3)), omega=np.zeros((n, 3)))
+
+
+def sieve_run(tmp_path: Path, study, data, liquid=None, clumps=()) -> sieving.SieveResult:
+    """Plan + render + run a sieve deck for a hand-made drum state (no granulate run needed)."""
+    out = tmp_path / "sieve"
+    deck = DeckWriter(out)
+    liquid = np.zeros(data.n) if liquid is None else np.asarray(liquid, float)
+    plan = scene.plan(study, data, liquid, deck, period=T, rigid_clumps=clumps)
+    ctx = {**plan["context"], "scene": "sieve", "point": {}, "provenance": "test"}
+    deck.add_text("in.liggghts", environment().get_template(plan["template"]).render(**ctx, resume=False))
+    deck.commit({"scene": "sieve", "deck_format": DECK_FORMAT, "info": plan["info"],
+                 "config": {"values": study.cfg}})
+    (out / "post").mkdir()
+    launch.run_blocking("in.liggghts", out, np=1)
+    return sieving.analyse(out)
+
+
+def level(result, aperture_mm):
+    return int(np.flatnonzero(np.isclose(result.aperture_mm, aperture_mm))[0])
+
+
+@pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
+def test_small_spheres_pass_and_large_ones_stay(tmp_path, smoke_raw, mode):
+    study = study_with(smoke_raw, apertures=[2e-3], random_offset=False, min_time=0.7, time_limit=0.8, shaking=mode)
+    xs = [[-0.008, 0.0, 0.0025], [-0.004, 0.001, 0.001], [0.0, 0.0, 0.0025], [0.004, 0.0, 0.004],
+          [0.008, 0.0, 0.0025]]
+    d = [1.0e-3, 3e-3, 1.0e-3, 2.6e-3, 1.0e-3]  # 3 smaller than 2 mm, 2 larger
+    r = sieve_run(tmp_path, study, state(d, xs))
+    copies = r.n_particles.sum() // len(d)
+    assert r.n_particles[level(r, 0.0)] == 3 * copies  # every small sphere reached the pan
+    assert r.n_particles[level(r, 2.0)] == 2 * copies  # no large one did
+    assert r.n_seeds[level(r, 2.0)] == 2 * copies
+
+
+def test_rigid_clump_larger_than_the_aperture_is_retained(tmp_path, smoke_raw):
+    study = study_with(smoke_raw, apertures=[2e-3], random_offset=False, min_time=0.3, time_limit=0.4)
+    cross = [[0, 0, 0], [1e-3, 0, 0], [-1e-3, 0, 0], [0, 1e-3, 0], [0, -1e-3, 0], [0, 0, 1e-3], [0, 0, -1e-3]]
+    xs = [[x + 0.004, y, z + 0.0025] for x, y, z in cross] + [[-0.006, 0.0, 0.0025]]
+    data = state([1e-3] * 8, xs)  # 7 x 1 mm spheres as one 3 mm rigid body + one loose 1 mm sphere
+    r = sieve_run(tmp_path, study, data, clumps=[list(range(1, 8))])
+    copies = r.n_particles.sum() // 8
+    assert r.n_particles[level(r, 2.0)] == 7 * copies  # the clumps, each made of spheres that would pass
+    assert r.n_particles[level(r, 0.0)] == copies  # the loose sphere passed
+
+
+@pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
+def test_mass_is_conserved_with_violent_shaking(tmp_path, smoke_raw, mode):
+    # Fr_s = 6: particles jump; nothing may leave through the lid or the periodic faces
+    study = study_with(smoke_raw, apertures=[4e-3, 2e-3], froude=6.0, amplitude=2e-3, level_margin=6e-3,
+                       min_time=0.2, time_limit=0.25, shaking=mode)
+    rng = np.random.default_rng(5)
+    n = 30
+    d = rng.choice([1e-3, 2e-3, 3e-3, 5e-3], n)
+    xs = np.column_stack([np.linspace(-0.012, 0.012, n), rng.uniform(0.0, 0.03, n) - 0.015,
+                          rng.uniform(0, T, n)])
+    data = state(d, xs)
+    r = sieve_run(tmp_path, study, data)
+    info = json.loads((tmp_path / "sieve/manifest.json").read_text())["info"]
+    assert r.n_particles.sum() == info["particles"]
+    assert r.total == pytest.approx(info["total_mass"], rel=1e-5)
+    log = (tmp_path / "sieve/log.liggghts").read_text()
+    assert "Lost atoms" not in log
+    # and the plates stayed whole (also where they cross the periodic faces while moving):
+    # nothing wider than an aperture is below that plate
+    final = read_state(tmp_path / "sieve/post/final.atoms")
+    for plate in info["plates"][:-1]:
+        below = final.x[:, 2] < plate["z"]
+        assert below.any() and (2 * final.radius[below]).max() <= plate["aperture"] * (1 + 1e-6)
+
+
+def deck_numbers(deck: str) -> dict:
+    inertial = re.search(r"variable\s+finert atom mass\*(\S+)\*sin\((\S+)\*v_tnow\)", deck)
+    wiggle = re.findall(r"wiggle amplitude (\S+) (\S+) (\S+) period (\S+)", deck)
+    v0 = re.search(r"velocity\s+all set (\S+) (\S+) (\S+) units box", deck)
+    return {"inertial": inertial, "wiggle": wiggle, "v0": v0}
+
+
+def fake_granulate(tmp_path: Path, data, liquid) -> Path:
+    """A completed granulate run dir holding a given state (what `render --from` needs)."""
+    src = tmp_path / "granulate"
+    (src / "post").mkdir(parents=True)
+    write_data(src / "post/final.data", data)
+    write_atomfile(src / "post/final.liquid", data.ids, liquid)
+    (src / "manifest.json").write_text(json.dumps({"scene": "granulate", "deck_format": DECK_FORMAT}))
+    (src / COMPLETE).write_text(json.dumps({"scene": "granulate", "finished": "now", "config_hash": "x"}))
+    return src
+
+
+@pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
+def test_rendered_deck_has_the_configured_froude_and_amplitude(tmp_path, smoke_raw, mode):
+    study = study_with(smoke_raw, froude=1.5, amplitude=1.5e-3, shaking=mode)
+    data = state([1e-3, 2e-3], [[0, 0, 0.001], [0.004, 0, 0.003]])
+    src = fake_granulate(tmp_path, data, np.array([0.0, 0.12]))
+    out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "deck", source=src)
+    deck = (out / "in.liggghts").read_text()
+    n = deck_numbers(deck)
+    g = 9.81
+    if mode == "inertial_force":
+        accel, omega = float(n["inertial"].group(1)), float(n["inertial"].group(2))
+        a = accel / omega**2
+        assert a == pytest.approx(1.5e-3, rel=1e-12)
+        assert accel / g == pytest.approx(1.5, rel=1e-12)
+        assert float(n["v0"].group(1)) == pytest.approx(-a * omega, rel=1e-12)
+        assert not n["wiggle"]  # meshes static in this mode
+    else:
+        assert n["inertial"] is None and n["v0"] is None
+        meshes = re.findall(r"fix\s+(\S+) all mesh/surface", deck)
+        assert len(n["wiggle"]) == len(meshes)
+        for ax, ay, az, per in n["wiggle"]:
+            assert float(ax) == float(ay) == float(az) == pytest.approx(1.5e-3, rel=1e-12)
+            assert float(ax) * (2 * math.pi / float(per)) ** 2 / g == pytest.approx(1.5, rel=1e-12)
+    assert len(re.findall(r"wall/gran .* mesh n_meshes", deck)) == 1  # LIGGGHTS allows one
+    assert "pair/gran/local" not in deck  # no pair dumps
+    assert "zplane" in deck  # the lid
+
+
+def test_sieves_the_material_cannot_reach_are_skipped(tmp_path, smoke_raw):
+    study = study_with(smoke_raw, apertures=[8e-3, 4e-3, 2.8e-3, 2e-3, 1.4e-3])
+    data = state([1e-3, 1e-3, 2e-3], [[0, 0, 0.001], [0.003, 0, 0.001], [0.006, 0, 0.003]])
+    src = fake_granulate(tmp_path, data, np.zeros(3))  # dry: no granule above the 2 mm seed
+    out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "deck", source=src)
+    info = json.loads((out / "manifest.json").read_text())["info"]
+    assert info["apertures_kept_mm"] == [2.0, 1.4]  # 2 mm kept as the guard sieve
+    assert info["apertures_skipped_mm"] == [8.0, 4.0, 2.8]
+    assert "skipped" in info["skip_reason"]
+    stls = sorted(p.name for p in (out / "meshes").iterdir())
+    assert stls == ["pan.stl", "sieve_1p40mm.stl", "sieve_2p00mm.stl"]
+
+
+def test_gsd_from_levels():
+    r = sieving.SieveResult(aperture_mm=np.array([4.0, 2.0, 1.0, 0.0]), z_plate=np.zeros(4),
+                            mass=np.array([1.0, 2.0, 3.0, 4.0]), n_particles=np.ones(4, int),
+                            n_fines=np.ones(4, int), n_seeds=np.zeros(4, int), end_reason="steady", end_time=1.0,
+                            skipped_mm=[8.0], fine_diameter_mm=0.5)
+    g = r.gsd()
+    assert list(g.size_mm) == [0.0, 1.0, 2.0, 4.0, 8.0]  # top retained mass -> next (skipped) size
+    assert np.allclose(g.cum_mass_fraction, [0.0, 0.4, 0.7, 0.9, 1.0])
+    r.aperture_mm = np.array([2 * math.sqrt(2), math.sqrt(2), 1.0, 0.0])  # exact sqrt(2) series
+    assert list(r.gsd().size_mm) == [0.0, 1.0, 1.41, 2.83, 8.0]  # written as the design's labels
+    r.aperture_mm = np.array([4.0, 2.0, 1.0, 0.0])
+    r.mass = np.array([0.0, 2.0, 3.0, 5.0])  # nothing on the top sieve: ends there
+    assert list(r.gsd().size_mm) == [0.0, 1.0, 2.0, 4.0]
+    assert r.gsd().cum_mass_fraction[-1] == 1.0
+
+
+def test_smoke_granulate_state_end_to_end(tmp_path, smoke_study, granulate_run):
+    raw = json.loads(json.dumps(smoke_study.cfg))
+    raw["sieve"].update(time_limit=0.05, min_time=0.02)
+    study = config.Study(config.validate(raw))
+    out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "sieve", source=granulate_run)
+    record = run(out)
+    assert record["markers"]["end"]["reason"] in ("steady", "time_limit")
+    gsd_csv = (out / "post/gsd.csv").read_text().splitlines()
+    assert gsd_csv[0] == "method,param,size_mm,s_over_df,cum_mass_fraction"
+    assert gsd_csv[-1].endswith(",1")
+    assert main(["sieve", str(out), "--out", str(tmp_path / "g.csv")]) == 0
+    assert (tmp_path / "g.csv").read_text() == (out / "post/gsd.csv").read_text()
+    assert (tmp_path / "levels.csv").exists() and (tmp_path / "gsd.png").stat().st_size > 0
+
+
+def test_inertial_force_reproduces_the_moving_stack_relative_motion(tmp_path, smoke_raw):
+    """One 2 mm sphere bouncing on a 1 mm sieve: its motion relative to the plates is the same in
+    both modes until impacts amplify round-off (checked over 3 cycles, 0.06 s)."""
+    paths = {}
+    for mode in ("inertial_force", "moving_mesh"):
+        study = study_with(smoke_raw, apertures=[1e-3], random_offset=False, min_time=0.06, time_limit=0.06,
+                           shaking=mode, dump_interval=100)
+        sieve_run(tmp_path / mode, study, state([2e-3], [[0.0, 0.0, 0.0025]], types=[1]))
+        snaps = sorted((tmp_path / mode / "sieve/post").glob("snap.*.atoms"), key=lambda p: int(p.name.split(".")[1]))
+        paths[mode] = np.array([[int(p.name.split(".")[1]), *map(float, p.read_text().splitlines()[9].split()[3:6])]
+                                for p in snaps])
+    a, b = paths["inertial_force"], paths["moving_mesh"]
+    assert len(a) == len(b) == 61 and np.array_equal(a[:, 0], b[:, 0])
+    sh = scene.shaking(study["sieve"])
+    stack = sh["amplitude"] * np.sin(sh["omega"] * b[:, 0] * study["simulation"]["timestep"])
+    rel_moving = b[:, 1:] - stack[:, None]
+    rel_inertial = a[:, 1:] - a[0, 1:] + b[0, 1:]
+    assert np.ptp(rel_moving[:, 2]) > 5e-4  # it really bounced (~1 mm)
+    assert np.abs(rel_inertial - rel_moving).max() < 2e-6  # dumps print 6 digits: ~1e-7 m here
+
+
+def test_a_state_without_type_1_is_refused_before_liggghts(tmp_path, smoke_raw):
+    study = study_with(smoke_raw, apertures=[2e-3])
+    with pytest.raises(DeckError, match="no atom of type 1"):
+        scene.plan(study, state([2e-3], [[0.0, 0.0, 0.0025]], types=[2]), np.zeros(1), DeckWriter(tmp_path / "d"),
+                   period=T)
