@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from granuflow.analysis.bridges import BridgeModel, network_from_state, pair_forces, pairs_from_dump, pairs_from_state
+from granuflow.analysis.bridges import network_from_state, pair_forces, pairs_from_dump, pairs_from_state
+from granuflow.physics import BridgeModel
 from granuflow.engine.launch import find_engine, run_blocking
 from granuflow.errors import ConfigError, EngineError
 from granuflow.io.dump import open_dump, read_state
@@ -106,7 +107,7 @@ def liggghts_run(request, tmp_path_factory):
 @pytest.mark.engine
 def test_bridge_force_matches_liggghts_on_bridge_only_pairs(liggghts_run):
     theta, state, pairs = liggghts_run
-    model = BridgeModel(contact_angle=theta)
+    model = BridgeModel.study(contact_angle=theta)
     rows_i = state.rows_of(pairs.column("id_i").astype(int))
     rows_j = state.rows_of(pairs.column("id_j").astype(int))
     forces = pair_forces(state, rows_i, rows_j, model)
@@ -123,7 +124,7 @@ def test_bridge_force_matches_liggghts_on_bridge_only_pairs(liggghts_run):
 @pytest.mark.engine
 def test_pair_dump_and_kdtree_give_the_same_edges(liggghts_run):
     theta, state, pairs = liggghts_run
-    model = BridgeModel(contact_angle=theta)
+    model = BridgeModel.study(contact_angle=theta)
     from_dump = network_from_state(state, model, pairs)
     from_tree = network_from_state(state, model)
     assert len(from_dump) >= 30
@@ -150,7 +151,7 @@ def two_particle_state(gap, liquid, box=None, radius=(2.5e-4, 2.5e-4)):
 ])
 def test_bridge_criterion(gap, liquid, bridged):
     state = two_particle_state(gap, liquid)
-    net = network_from_state(state, BridgeModel())
+    net = network_from_state(state, BridgeModel.study())
     assert len(net) == int(bridged)
     if bridged:
         assert net.f_bridge[0] == pytest.approx(net.f_cap[0])  # at rest the bridge force is capillary only
@@ -160,16 +161,16 @@ def test_kdtree_finds_pairs_across_periodic_face_only():
     box = Box([0, 0, 0], [0.01, 0.01, 0.005], (False, False, True))
     state = two_particle_state(1e-5, (0.2, 0.2), box)
     state.x[:] = [[0.002, 0.002, 0.0001], [0.002, 0.002, 0.005 - 0.0004]]  # 0.5 mm apart through z = 0
-    net = network_from_state(state, BridgeModel())
+    net = network_from_state(state, BridgeModel.study())
     assert len(net) == 1 and net.gap[0] == pytest.approx(0.0, abs=1e-12)
     state.x[:] = [[0.0001, 0.002, 0.002], [0.01 - 0.0004, 0.002, 0.002]]  # x is not periodic
-    assert len(network_from_state(state, BridgeModel())) == 0
+    assert len(network_from_state(state, BridgeModel.study())) == 0
 
 
 def test_model_rejects_out_of_range():
-    with pytest.raises(ConfigError, match=r"max_sep_ratio=0.9 is out of range"):
-        BridgeModel(max_sep_ratio=0.9)
-    assert BridgeModel(contact_angle=20).theta == pytest.approx(0.5 * math.radians(20) ** 2)
+    with pytest.raises(ConfigError, match=r"liquid.max_separation_ratio = 0.9: not allowed"):
+        BridgeModel.study(max_separation_ratio=0.9)
+    assert BridgeModel.study(contact_angle=20).theta == pytest.approx(0.5 * math.radians(20) ** 2)
 
 
 def test_known_gap_overrides_rounded_positions():
@@ -178,10 +179,10 @@ def test_known_gap_overrides_rounded_positions():
     exact = two_particle_state(1e-10, (0.12, 0.0), radius=(1e-3, 5e-4))
     rounded = two_particle_state(-1e-8, (0.12, 0.0), radius=(1e-3, 5e-4))
     i, j = np.array([0]), np.array([1])
-    want = pair_forces(exact, i, j, BridgeModel())["f_bridge"]
-    got = pair_forces(rounded, i, j, BridgeModel(), gap=np.array([1e-10]))["f_bridge"]
+    want = pair_forces(exact, i, j, BridgeModel.study())["f_bridge"]
+    got = pair_forces(rounded, i, j, BridgeModel.study(), gap=np.array([1e-10]))["f_bridge"]
     np.testing.assert_allclose(got, want, rtol=1e-9)
-    touching = pair_forces(rounded, i, j, BridgeModel())["f_bridge"]
+    touching = pair_forces(rounded, i, j, BridgeModel.study())["f_bridge"]
     assert want / touching > 1.4
 
 
@@ -191,7 +192,7 @@ def _plain_bridge_forces(delta, ri, rj, li, lj, vi, vj, wi, wj, theta, **kw):
 
     dist = np.linalg.norm(delta, axis=1)
     gap = dist - ri - rj
-    vb = physics.bridge_volume(ri, rj, li, lj)
+    vb = physics.bridge_volume(ri, rj, li, lj, kw["volume_fraction"])
     on = physics.bridge_active(gap, ri, rj, vb, theta, kw["max_sep_ratio"])
     r_eff = physics.effective_radius(ri, rj)[on]
     n = delta[on] / dist[on, None]
@@ -219,12 +220,13 @@ def test_chunked_column_kernel_equals_plain_form(monkeypatch, contact_angle):
     state = ParticleState(id=np.arange(n) + 1, type=np.ones(n, int), radius=radius, mass=np.ones(n),
                           x=x, v=rng.normal(0, 0.05, (n, 3)), omega=rng.normal(0, 20, (n, 3)),
                           liquid=np.where(rng.random(n) < 0.2, 0.0, rng.uniform(0.001, 0.12, n)), box=box)
-    model = BridgeModel(contact_angle=contact_angle)
+    model = BridgeModel.study(contact_angle=contact_angle)
     i, j = pairs_from_state(state, model)
     monkeypatch.setattr(bridges, "CHUNK", 97)
     delta = box.minimum_image(x[i] - x[j])
     kw = dict(surface_tension=model.surface_tension, viscosity=model.viscosity,
-              min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio)
+              min_sep_ratio=model.min_separation_ratio, max_sep_ratio=model.max_separation_ratio,
+              volume_fraction=model.bridge_volume_fraction)
     on, gap, cap, vn, vt, fb, fv = _plain_bridge_forces(delta, radius[i], radius[j], state.liquid[i],
                                                         state.liquid[j], state.v[i], state.v[j],
                                                         state.omega[i], state.omega[j], model.theta, **kw)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import granuflow.io.dump as dump_module
-from granuflow.analysis.bridges import BridgeModel, pairs_from_state
+from granuflow.analysis.bridges import pairs_from_state
+from granuflow.physics import BridgeModel
 from granuflow.analysis.granules import morton_order, strongest_edges
 from granuflow.analysis.gsd import unwrap_periodic
 from granuflow.errors import DumpError
@@ -92,7 +93,7 @@ def test_pairs_with_periodic_images_match_brute_force(periodic, side, n):
     x = rng.random((n, 3)) * box.length
     state = ParticleState(id=np.arange(1, n + 1), type=np.ones(n, int), radius=radius, mass=np.ones(n), x=x,
                           v=np.zeros((n, 3)), omega=np.zeros((n, 3)), liquid=np.zeros(n), box=box)
-    i, j = pairs_from_state(state, BridgeModel())
+    i, j = pairs_from_state(state, BridgeModel.study())
     bi, bj = _brute_pairs(x, radius, box, 1.1)
     assert len(i) > 10
     np.testing.assert_array_equal(i, bi)
@@ -107,7 +108,7 @@ def test_pairs_two_size_classes_match_periodic_trees():
     x = box.lo + rng.random((n, 3)) * box.length
     state = ParticleState(id=np.arange(1, n + 1), type=np.ones(n, int), radius=radius, mass=np.ones(n), x=x,
                           v=np.zeros((n, 3)), omega=np.zeros((n, 3)), liquid=np.zeros(n), box=box)
-    i, j = pairs_from_state(state, BridgeModel())
+    i, j = pairs_from_state(state, BridgeModel.study())
     d = np.linalg.norm(box.minimum_image(x[i] - x[j]), axis=1)
     rmax = np.where(radius[i] > 5e-4, 1e-3, 2.5e-4) + np.where(radius[j] > 5e-4, 1e-3, 2.5e-4)
     assert np.all(d < 1.1 * rmax) and np.all(i < j)

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
+from granuflow.config import sieve_series_mm
 from granuflow.analysis.gsd import (
     GSD,
-    SIEVE_SERIES_MM,
+
     continuous_gsd,
     distances,
     granule_table,
@@ -74,8 +75,9 @@ def test_gsd_matches_hand_computed_values():
     np.testing.assert_allclose(g.cum_mass_fraction, [0.2, 0.6, 0.8, 1.0])
     assert np.all(np.diff(g.cum_mass_fraction) >= 0) and g.cum_mass_fraction[-1] == 1.0
     assert g.quantiles() == {"d10_mm": 0.5, "d50_mm": 2.0, "d90_mm": 9.0}
-    s = sieve_gsd(size, mass)
-    np.testing.assert_allclose(s.size_mm, list(SIEVE_SERIES_MM) + [9.0])
+    series = sieve_series_mm()  # the study's: 0, 0.5, 1, 1.41, 2, 2.83, 4, 5.66, 8
+    s = sieve_gsd(size, mass, series)
+    np.testing.assert_allclose(s.size_mm, [0, 0.5, 1, 1.41, 2, 2.83, 4, 5.66, 8, 9.0])
     # passing fraction: pan 0; 0.5 mm sieve passes the fines (size <= aperture); 2 mm passes the 2 mm granule
     np.testing.assert_allclose(s.cum_mass_fraction, [0, 0.2, 0.2, 0.2, 0.6, 0.6, 0.8, 0.8, 0.8, 1.0])
 

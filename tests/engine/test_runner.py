@@ -61,7 +61,7 @@ def test_insertion_shortfall_is_an_error(smoke_study, tmp_path):
     deck = _deck(smoke_study, tmp_path)
     _edit(deck, r"particles_in_region (\d+) region ins ntry_mc 100000$", "particles_in_region 20000 region ins ntry_mc 1000")
     manifest = json.loads((deck / "manifest.json").read_text())
-    manifest["expect"]["fines"] = 20000
+    manifest["run"]["expect"]["fines"] = 20000
     (deck / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(EngineError, match=r"inserted \d+ fines but the config asks for 20000.*insertion_packing"):
         run(deck)
@@ -79,11 +79,11 @@ def test_missing_engine_is_one_clear_line(smoke_study, tmp_path, monkeypatch):
 def test_deck_from_another_version_and_non_deck(smoke_study, tmp_path):
     deck = _deck(smoke_study, tmp_path)
     m = json.loads((deck / "manifest.json").read_text())
-    m["deck_format"], m["granuflow"] = 0, "0.0.1"
+    m["format"], m["granuflow"] = 0, "0.0.1"
     (deck / "manifest.json").write_text(json.dumps(m))
-    with pytest.raises(DeckError, match=r"rendered by granuflow 0\.0\.1 \(deck format 0\).*re-render it"):
+    with pytest.raises(DeckError, match=r"record format 0, this granuflow reads format \d+; re-render the run"):
         run(deck)
-    with pytest.raises(DeckError, match="not a rendered deck"):
+    with pytest.raises(DeckError, match="not a rendered run directory"):
         run(tmp_path)
 
 
@@ -102,10 +102,10 @@ def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path):
     res = subprocess.run([sys.executable, "-m", "granuflow.cli.__main__", "run", str(tmp_path)],
                          capture_output=True, text=True)
     assert res.returncode != 0
-    assert res.stderr.strip().count("\n") == 0 and "not a rendered deck" in res.stderr
+    assert res.stderr.strip().count("\n") == 0 and "not a rendered run directory" in res.stderr
     res = subprocess.run([sys.executable, "-m", "granuflow.cli.__main__", "render", str(SMOKE), "--scene", "mix",
                           "--fill", "0.1", "--out", str(tmp_path / "x")], capture_output=True, text=True)
-    assert res.returncode != 0 and "scene 'mix' unknown; available scenes: fill, granulate" in res.stderr
+    assert res.returncode != 0 and "'mix' is not one of 'fill', 'granulate', 'sieve'" in res.stderr
 
 
 def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
@@ -126,16 +126,16 @@ def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
     # a restart cut short by the kill, newer than anything the log confirms, is not resumed from
     (deck / "restart" / "granulate.99800.restart").write_bytes(b"truncated")
     record = run(deck)
-    assert 4000 <= record["resumed_from_step"] <= smoke_study.granulate_steps()
-    assert record["steps"] == smoke_study.granulate_steps() + 1
-    assert (deck / "post" / "final.liquid").exists() and (deck / "post" / "start.atoms").exists()
+    assert 4000 <= record.resumed_from_step <= smoke_study.granulate_steps()
+    assert record.steps == smoke_study.granulate_steps() + 1
+    assert (deck / "post" / "final.atoms").exists() and (deck / "post" / "start.atoms").exists()
     # a complete run is not repeated
-    assert run(deck)["finished"] == record["finished"]
+    assert run(deck).finished == record.finished
 
 
 def test_force_reruns_from_scratch(smoke_study, tmp_path):
     deck = _deck(smoke_study, tmp_path)
     first = run(deck)
     again = run(deck, force=True)
-    assert again["resumed_from_step"] == 0 and again["finished"] >= first["finished"]
+    assert again.resumed_from_step == 0 and again.finished >= first.finished
     shutil.rmtree(deck)

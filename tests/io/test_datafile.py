@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import shutil
 
 import numpy as np
@@ -9,7 +11,9 @@ import pytest
 
 from granuflow.engine import launch
 from granuflow.errors import DeckError
+from granuflow.analysis.pipeline import largest_cluster_size
 from granuflow.geometry import placement
+from granuflow.physics import BridgeModel
 from granuflow.io.datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
 
 T = 5e-3
@@ -123,13 +127,15 @@ def two_spheres(gap: float) -> GranularData:
 
 
 def test_cluster_bound_follows_the_bridges():
+    """The sieve-skipping bound is the network's: its bridge test and its sieve-equivalent size (e2)."""
+    model = BridgeModel.study()
     wet, dry = np.full(3, 0.3), np.zeros(3)
-    # two wet touching 1 mm spheres: box 2 x 1 x 1 mm -> passes a 1 mm aperture; the lone third too
-    assert placement.cluster_passing_bound(two_spheres(0.0), wet, period=T) == pytest.approx(1e-3)
-    # an L of three wet spheres: box 2 x 2 x 1 mm -> middle side 2 mm
+    # two wet touching 1 mm spheres: principal box 2 x 1 x 1 mm -> passes a 1 mm aperture; the lone third too
+    assert largest_cluster_size(two_spheres(0.0).state(wet), model) == pytest.approx(1e-3)
+    # an L of three wet spheres: principal axes along the diagonals, e2 = 1 mm + sqrt(2)/2 mm
     s = two_spheres(0.0)
     s.x[2] = [0.0, 1e-3, 0.002]
-    assert placement.cluster_passing_bound(s, wet, period=T) == pytest.approx(2e-3)
-    assert placement.cluster_passing_bound(s, dry, period=T) == pytest.approx(1e-3)
+    assert largest_cluster_size(s.state(wet), model) == pytest.approx(1e-3 * (1 + math.sqrt(0.5)))
+    assert largest_cluster_size(s.state(dry), model) == pytest.approx(1e-3)
     # beyond the rupture distance: no bridge
-    assert placement.cluster_passing_bound(two_spheres(0.2e-3), wet, period=T) == pytest.approx(1e-3)
+    assert largest_cluster_size(two_spheres(0.2e-3).state(wet), model) == pytest.approx(1e-3)

@@ -33,9 +33,9 @@ def test_bridge_volume_and_rupture_distance():
     assert np.cbrt(vb) == pytest.approx(0.2932e-3, rel=1e-3)
     assert physics.rupture_distance(ri, rj, vb, 0.0, 1.1) == pytest.approx(0.125e-3)
     assert physics.rupture_distance(ri, rj, vb, 0.0, 1.5) == pytest.approx(np.cbrt(vb))
-    active = physics.bridge_active(np.array([-1e-5, 0.1e-3, 0.13e-3]), ri, rj, vb)
+    active = physics.bridge_active(np.array([-1e-5, 0.1e-3, 0.13e-3]), ri, rj, vb, 0.0, 1.1)
     assert active.tolist() == [True, True, False]
-    assert not physics.bridge_active(0.0, ri, rj, 1e-18)  # below LIGGGHTS's 1e-17 m^3 threshold
+    assert not physics.bridge_active(0.0, ri, rj, 1e-18, 0.0, 1.1)  # below LIGGGHTS's 1e-17 m^3 threshold
 
 
 def test_capillary_force_touching_and_separated_by_hand():
@@ -73,7 +73,7 @@ def test_bridge_forces_pair_geometry():
     out = physics.bridge_forces(
         delta=np.array([[-2.1e-3, 0, 0]]), ri=[1e-3], rj=[1e-3], li=[0.12], lj=[0.12],
         vi=[[0.01, 0, 0]], vj=[[0, 0, 0]], omega_i=[[0, 0, 0]], omega_j=[[0, 0, 0]],
-        surface_tension=0.073, viscosity=1e-3)
+        surface_tension=0.073, viscosity=1e-3, theta=0.0, min_sep_ratio=0.02, max_sep_ratio=1.1, volume_fraction=0.05)
     assert out["gap"][0] == pytest.approx(0.1e-3) and out["active"][0]
     # capillary pulls i towards j (+x), viscous resists the approach (-x... i.e. also along n = -x)
     n = np.array([-1.0, 0, 0])

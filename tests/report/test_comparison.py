@@ -1,39 +1,48 @@
-"""Sweep comparison: collects the Snakefile's result layout, compares against sieving, plots."""
+"""Sweep comparison: curves identified by their own records, compared with sieving on the sieve run's apertures."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from granuflow.analysis.gsd import GSD, gsd_rows
+from granuflow.analysis.gsd import GSD, write_gsd
 from granuflow.errors import GranuflowError
-from granuflow.io.tables import read_csv, write_csv
+from granuflow.io.tables import read_csv
 from granuflow.report import comparison
 
-
-def _write(path, sizes, cum, method, param):
-    write_csv(path, gsd_rows(GSD(np.array(sizes, float), np.array(cum, float)), method, param, 0.5))
+SERIES = [0.0, 1.0, 2.0, 4.0]  # the sieve run's apertures
 
 
-def test_report_of_a_results_tree(tmp_path):
-    res = tmp_path / "results"
+def _write(path, sizes, cum, method, param, frame, fill, liquid, spanning=None):
+    record = {"frame": frame, "point": {"fill": fill, "liquid": liquid}, "sieve_series_mm": SERIES, "run": "r"}
+    if spanning is not None:
+        record["spanning_mass_fraction"] = spanning
+    return write_gsd(path, GSD(np.array(sizes, float), np.array(cum, float)), method, param, 0.5, record)
+
+
+def _tree(res):
+    files = []
     for f, q in [(0.04, 0.12), (0.04, 0.3)]:
-        pt = f"f{f:g}_L{q:g}"
-        _write(res / f"sieve/{pt}/gsd.csv", [0, 1, 2, 4], [0.1, 0.3, 0.8, 1.0], "sieve", "inertial_force")
+        pt = f"p{f:g}-{q:g}"  # paths say nothing: the records do
+        files.append(_write(res / f"a/{pt}/gsd.csv", [0, 1, 2, 4, 5.66], [0, 0.1, 0.3, 0.8, 1.0], "sieve",
+                            "moving_mesh", "final", f, q))
         for frame in ("final", "start"):
-            _write(res / f"granules/{frame}/leiden_1/{pt}/gsd.csv", [0.5, 1.5, 3.0], [0.1, 0.5, 1.0], "leiden", "gamma=1")
-            _write(res / f"granules/{frame}/component_0.6/{pt}/gsd.csv", [0.5, 9.0], [0.2, 1.0], "component", "zeta=0.6")
-    from granuflow.io.tables import write_csv
+            files.append(_write(res / f"b/{frame}{pt}/gsd.csv", [0.5, 1.5, 3.0], [0.1, 0.5, 1.0], "leiden",
+                                "gamma=1", frame, f, q, spanning=0.75))
+            files.append(_write(res / f"c/{frame}{pt}/gsd.csv", [0.5, 9.0], [0.2, 1.0], "component", "zeta=0.6",
+                                frame, f, q))
+    return files
 
-    write_csv(res / "granules/final/leiden_1/f0.04_L0.12/granules.csv",
-              {"granule": np.array([0, 1]), "mass": np.array([3.0, 1.0]), "spans_period": np.array([1, 0])})
-    table, figs = comparison.report(res, tmp_path / "out")
+
+def test_report_reads_each_result_s_record(tmp_path):
+    files = _tree(tmp_path / "results")
+    table, figs = comparison.report(files, tmp_path / "out")
     t = read_csv(table)
     assert len(t["method"]) == 2 * (1 + 2 * 2)
     row = (t["method"] == "component") & (t["frame"] == "final") & (t["liquid"] == 0.12)
-    assert t["d50_mm"][row][0] == 9.0
-    # component puts 80 % in one 9 mm granule; the sieve passes everything at 4 mm
-    assert t["ks_vs_sieve"][row][0] == pytest.approx(0.8)
+    assert t["d50_mm"][row][0] == 9.0 and t["param"][row][0] == "0.6"
+    # on the sieve run's apertures (1, 2, 4 mm): component has 20 % below 4 mm, sieving 80 %
+    assert t["ks_vs_sieve"][row][0] == pytest.approx(0.6)
     assert np.isnan(t["ks_vs_sieve"][t["method"] == "sieve"]).all()
     leiden = (t["method"] == "leiden") & (t["frame"] == "final") & (t["liquid"] == 0.12)
     assert t["spanning_mass_fraction"][leiden][0] == 0.75
@@ -42,6 +51,27 @@ def test_report_of_a_results_tree(tmp_path):
     assert all(p.stat().st_size > 5000 for p in figs)
 
 
-def test_empty_tree_is_an_error(tmp_path):
-    with pytest.raises(GranuflowError, match="no gsd.csv under"):
-        comparison.collect(tmp_path)
+def test_only_the_listed_results_are_reported(tmp_path):
+    files = _tree(tmp_path / "results")
+    t = read_csv(comparison.report(files[:5], tmp_path / "out")[0])  # the first point only
+    assert set(t["liquid"]) == {0.12}
+    with pytest.raises(GranuflowError, match="are the same result"):
+        comparison.collect([files[0], tmp_path / "results"])
+
+
+def test_network_gsd_is_compared_on_the_sieve_grid_not_its_own(tmp_path):
+    # a network GSD that matches the sieve exactly at 1, 2, 4 mm but has points between them
+    sieve = _write(tmp_path / "s/gsd.csv", [0, 1, 2, 4], [0, 0.2, 0.5, 1.0], "sieve", "moving_mesh", "final", 0.1, 0.12)
+    net = _write(tmp_path / "n/gsd.csv", [0.8, 1.0, 1.9, 2.0, 3.5, 4.0], [0.1, 0.2, 0.4, 0.5, 0.7, 1.0], "leiden",
+                 "gamma=1", "final", 0.1, 0.12)
+    t = read_csv(comparison.report([sieve, net], tmp_path / "out")[0])
+    assert t["ks_vs_sieve"][t["method"] == "leiden"][0] == 0.0
+
+
+def test_missing_record_and_empty_tree_are_errors(tmp_path):
+    with pytest.raises(GranuflowError, match="no gsd.csv in"):
+        comparison.collect([tmp_path])
+    f = _write(tmp_path / "x/gsd.csv", [1.0], [1.0], "leiden", "gamma=1", "final", 0.1, 0.12)
+    f.with_suffix(".json").unlink()
+    with pytest.raises(GranuflowError, match=r"gsd.csv: no record gsd.json beside it"):
+        comparison.collect([f])

@@ -10,18 +10,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import fake_run
 
 from granuflow import config
 from granuflow.analysis import sieve as sieving
 from granuflow.cli import main
-from granuflow.engine import launch
 from granuflow.engine.runner import run
 from granuflow.errors import DeckError
-from granuflow.io.datafile import GranularData, write_atomfile, write_data
-from granuflow.io.dump import read_state
+from granuflow.io.datafile import GranularData, write_data
+from granuflow.io.dump import read_state, write_dump
 from granuflow.scenes import sieve as scene
-from granuflow.scenes.deck import COMPLETE, DECK_FORMAT, DeckWriter
-from granuflow.scenes.render import Point, environment, render
+from granuflow.scenes.deck import DeckWriter
+from granuflow.scenes.granulate import ATOM_COLUMNS
+from granuflow.scenes.render import Point, render, write_run
 
 T = 5e-3
 pytestmark = pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGGGHTS not installed")
@@ -47,12 +48,8 @@ def sieve_run(tmp_path: Path, study, data, liquid=None, clumps=()) -> sieving.Si
     deck = DeckWriter(out)
     liquid = np.zeros(data.n) if liquid is None else np.asarray(liquid, float)
     plan = scene.plan(study, data, liquid, deck, period=T, rigid_clumps=clumps)
-    ctx = {**plan["context"], "scene": "sieve", "point": {}, "provenance": "test"}
-    deck.add_text("in.liggghts", environment().get_template(plan["template"]).render(**ctx, resume=False))
-    deck.commit({"scene": "sieve", "deck_format": DECK_FORMAT, "info": plan["info"],
-                 "config": {"values": study.cfg}})
-    (out / "post").mkdir()
-    launch.run_blocking("in.liggghts", out, np=1)
+    write_run(study, "sieve", Point(0.1, 0.12), plan, deck)
+    run(out)
     return sieving.analyse(out)
 
 
@@ -87,6 +84,8 @@ def test_rigid_clump_larger_than_the_aperture_is_retained(tmp_path, smoke_raw):
 @pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
 def test_mass_is_conserved_with_violent_shaking(tmp_path, smoke_raw, mode):
     # Fr_s = 6: particles jump; nothing may leave through the lid or the periodic faces
+    # a larger skin: at this shaking the smoke skin lets particles outrun the neighbour list
+    smoke_raw["simulation"]["skin"] = 6e-4
     study = study_with(smoke_raw, apertures=[4e-3, 2e-3], froude=6.0, amplitude=2e-3, level_margin=6e-3,
                        min_time=0.2, time_limit=0.25, shaking=mode)
     rng = np.random.default_rng(5)
@@ -116,14 +115,15 @@ def deck_numbers(deck: str) -> dict:
     return {"inertial": inertial, "wiggle": wiggle, "v0": v0}
 
 
-def fake_granulate(tmp_path: Path, data, liquid) -> Path:
+def fake_granulate(tmp_path: Path, study, data, liquid) -> Path:
     """A completed granulate run dir holding a given state (what `render --from` needs)."""
     src = tmp_path / "granulate"
     (src / "post").mkdir(parents=True)
     write_data(src / "post/final.data", data)
-    write_atomfile(src / "post/final.liquid", data.ids, liquid)
-    (src / "manifest.json").write_text(json.dumps({"scene": "granulate", "deck_format": DECK_FORMAT}))
-    (src / COMPLETE).write_text(json.dumps({"scene": "granulate", "finished": "now", "config_hash": "x"}))
+    s = data.state(liquid)
+    write_dump(src / "post/final.atoms", "ATOMS", [(0, s.box, ATOM_COLUMNS.split(), np.column_stack(
+        [s.id, s.type, s.radius, s.mass, s.x, s.v, s.omega, s.liquid]))], "%.17g")
+    fake_run(src, "granulate", study, Point(0.1, 0.12), {"final": {"atoms": "post/final.atoms", "pairs": None}})
     return src
 
 
@@ -131,7 +131,7 @@ def fake_granulate(tmp_path: Path, data, liquid) -> Path:
 def test_rendered_deck_has_the_configured_froude_and_amplitude(tmp_path, smoke_raw, mode):
     study = study_with(smoke_raw, froude=1.5, amplitude=1.5e-3, shaking=mode)
     data = state([1e-3, 2e-3], [[0, 0, 0.001], [0.004, 0, 0.003]])
-    src = fake_granulate(tmp_path, data, np.array([0.0, 0.12]))
+    src = fake_granulate(tmp_path, study, data, np.array([0.0, 0.12]))
     out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "deck", source=src)
     deck = (out / "in.liggghts").read_text()
     n = deck_numbers(deck)
@@ -158,7 +158,7 @@ def test_rendered_deck_has_the_configured_froude_and_amplitude(tmp_path, smoke_r
 def test_sieves_the_material_cannot_reach_are_skipped(tmp_path, smoke_raw):
     study = study_with(smoke_raw, apertures=[8e-3, 4e-3, 2.8e-3, 2e-3, 1.4e-3])
     data = state([1e-3, 1e-3, 2e-3], [[0, 0, 0.001], [0.003, 0, 0.001], [0.006, 0, 0.003]])
-    src = fake_granulate(tmp_path, data, np.zeros(3))  # dry: no granule above the 2 mm seed
+    src = fake_granulate(tmp_path, study, data, np.zeros(3))  # dry: no granule above the 2 mm seed
     out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "deck", source=src)
     info = json.loads((out / "manifest.json").read_text())["info"]
     assert info["apertures_kept_mm"] == [2.0, 1.4]  # 2 mm kept as the guard sieve
@@ -172,7 +172,8 @@ def test_gsd_from_levels():
     r = sieving.SieveResult(aperture_mm=np.array([4.0, 2.0, 1.0, 0.0]), z_plate=np.zeros(4),
                             mass=np.array([1.0, 2.0, 3.0, 4.0]), n_particles=np.ones(4, int),
                             n_fines=np.ones(4, int), n_seeds=np.zeros(4, int), end_reason="steady", end_time=1.0,
-                            skipped_mm=[8.0], fine_diameter_mm=0.5)
+                            skipped_mm=[8.0], fine_diameter_mm=0.5, sieve_series_mm=(0, 1, 1.41, 2, 2.83, 4, 8),
+                            mode="moving_mesh", record={})
     g = r.gsd()
     assert list(g.size_mm) == [0.0, 1.0, 2.0, 4.0, 8.0]  # top retained mass -> next (skipped) size
     assert np.allclose(g.cum_mass_fraction, [0.0, 0.4, 0.7, 0.9, 1.0])
@@ -190,13 +191,18 @@ def test_smoke_granulate_state_end_to_end(tmp_path, smoke_study, granulate_run):
     study = config.Study(config.validate(raw))
     out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "sieve", source=granulate_run)
     record = run(out)
-    assert record["markers"]["end"]["reason"] in ("steady", "time_limit")
+    assert record.end_reason in ("steady", "time_limit") and record.end_time > 0
+    assert not (out / "post/gsd.csv").exists()  # post-processing is the sieve verb's, not the runner's
+    assert main(["sieve", str(out)]) == 0
     gsd_csv = (out / "post/gsd.csv").read_text().splitlines()
     assert gsd_csv[0] == "method,param,size_mm,s_over_df,cum_mass_fraction"
     assert gsd_csv[-1].endswith(",1")
     assert main(["sieve", str(out), "--out", str(tmp_path / "g.csv")]) == 0
     assert (tmp_path / "g.csv").read_text() == (out / "post/gsd.csv").read_text()
     assert (tmp_path / "levels.csv").exists() and (tmp_path / "gsd.png").stat().st_size > 0
+    rec = json.loads((tmp_path / "g.json").read_text())
+    assert rec["point"] == {"fill": 0.1, "liquid": 0.12} and rec["sieve_series_mm"] == [0.0, 1.41, 2.0, 2.83, 4.0]
+    assert rec["end_reason"] == record.end_reason
 
 
 def test_inertial_force_reproduces_the_moving_stack_relative_motion(tmp_path, smoke_raw):

@@ -15,14 +15,14 @@ force is the total (contact + bridge) only.
 from __future__ import annotations
 
 import logging
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
 
 from granuflow import physics
 from granuflow.errors import ConfigError, DumpError
+from granuflow.physics.bridge import BridgeModel
 from granuflow.io.dump import Frame
 from granuflow.state import ParticleState
 
@@ -30,40 +30,6 @@ log = logging.getLogger(__name__)
 
 #: Pairs handled per call of the force kernel, to bound temporary memory (~0.4 GB at this size).
 CHUNK = 400_000
-
-
-@dataclass(frozen=True)
-class BridgeModel:
-    """Parameters of LIGGGHTS's ``cohesion washino/capillary/viscous`` (defaults: the study, Table 3).
-
-    surface_tension [N/m], viscosity [Pa s], contact_angle [degrees], min_sep_ratio
-    (lubrication cap as a fraction of rEff), max_sep_ratio (LIGGGHTS neighbour cutoff
-    as a multiple of ri + rj), volume_fraction (share of the pair's liquid in a bridge).
-    """
-
-    surface_tension: float = 0.073
-    viscosity: float = 1.0e-3
-    contact_angle: float = 0.0
-    min_sep_ratio: float = 0.02
-    max_sep_ratio: float = 1.1
-    volume_fraction: float = physics.DEFAULT_BRIDGE_VOLUME_FRACTION
-
-    def __post_init__(self):
-        bounds = {"surface_tension": (0, math.inf), "viscosity": (0, math.inf), "contact_angle": (0, 180),
-                  "min_sep_ratio": (0, math.inf), "max_sep_ratio": (1, math.inf), "volume_fraction": (0, 1)}
-        for name, (lo, hi) in bounds.items():
-            value = getattr(self, name)
-            if not (lo <= value <= hi) or (name == "max_sep_ratio" and value == 1):
-                raise ConfigError(f"bridge model {name}={value} is out of range [{lo}, {hi}]")
-
-    @property
-    def theta(self) -> float:
-        """The contact angle LIGGGHTS 3.8.0 uses for a pair of equal angles (radians)."""
-        t = math.radians(self.contact_angle)
-        return float(physics.effective_contact_angle(t, t))
-
-    def as_dict(self) -> dict:
-        return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
 @dataclass
@@ -235,7 +201,7 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
     cls = size_classes(state.radius)
     n_cls = int(cls.max(initial=-1)) + 1
     rmax = np.array([state.radius[cls == c].max() for c in range(n_cls)])
-    reach = model.max_sep_ratio * 2.0 * rmax.max(initial=0.0)
+    reach = model.max_separation_ratio * 2.0 * rmax.max(initial=0.0)
     x, size = _tree_coordinates(state, reach)
     members = [np.flatnonzero(cls == c) for c in range(n_cls)]
     periodic = state.box.periodic_mask
@@ -254,7 +220,7 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
         # of classes a < b are searched between the atoms and images of b and the atoms of a
         extended, rows = [], []
         for c, m in enumerate(members):
-            xi, ri = _periodic_images(x[m], m, size, periodic, model.max_sep_ratio * 2.0 * rmax[c])
+            xi, ri = _periodic_images(x[m], m, size, periodic, model.max_separation_ratio * 2.0 * rmax[c])
             pts = np.empty((len(m) + len(xi), 3))
             np.take(x, m, axis=0, out=pts[:len(m)])
             pts[len(m):] = xi
@@ -263,7 +229,7 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
         for a in range(n_cls):
             for b in range(a, n_cls):
                 # atoms and images of class b against the atoms of class a (a == b: the class itself)
-                pi, pj = _tree_pairs(extended[b], extended[a], model.max_sep_ratio * (rmax[a] + rmax[b]))
+                pi, pj = _tree_pairs(extended[b], extended[a], model.max_separation_ratio * (rmax[a] + rmax[b]))
                 # pairs among images only repeat atom-image ones
                 atom = (pi if a == b else pj) < len(members[a])
                 if not atom.all():
@@ -273,7 +239,7 @@ def pairs_from_state(state: ParticleState, model: BridgeModel) -> tuple[np.ndarr
         trees = [cKDTree(x[m], boxsize=size, balanced_tree=False, compact_nodes=False) for m in members]
         for a in range(n_cls):
             for b in range(a, n_cls):
-                pi, pj = _tree_pairs(trees[a], trees[b], model.max_sep_ratio * (rmax[a] + rmax[b]))
+                pi, pj = _tree_pairs(trees[a], trees[b], model.max_separation_ratio * (rmax[a] + rmax[b]))
                 add(members[a][pi], members[b][pj])
     if not keys:
         return np.empty(0, np.int64), np.empty(0, np.int64)
@@ -326,12 +292,10 @@ def _force_chunks(state, i, j, model, gap, active_only=False):
         if gap is not None:
             dist = np.linalg.norm(delta.T, axis=1)
             delta *= (ra + rb + gap[s:s + CHUNK]) / dist
-        vb = model.volume_fraction * (pa[10] + pb[10])
-        yield physics.bridge_forces_columns(
-            delta, ra, rb, vb, pa[3:6] - pb[3:6], pa[6:9] + pb[6:9],
-            surface_tension=model.surface_tension, viscosity=model.viscosity, theta=model.theta,
-            min_sep_ratio=model.min_sep_ratio, max_sep_ratio=model.max_sep_ratio, vectors=not active_only,
-            active_only=active_only)
+        vb = model.bridge_volume_fraction * (pa[10] + pb[10])
+        yield physics.bridge_forces_columns(delta, ra, rb, vb, pa[3:6] - pb[3:6], pa[6:9] + pb[6:9],
+                                            **model.force_parameters(), vectors=not active_only,
+                                            active_only=active_only)
 
 
 def bridge_network(state: ParticleState, i: np.ndarray, j: np.ndarray, model: BridgeModel,

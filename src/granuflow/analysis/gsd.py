@@ -19,14 +19,13 @@ A GSD is the mass fraction of granules with size <= s (non-decreasing, ending at
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from granuflow.errors import GranuflowError
 from granuflow.state import ParticleState
 
-#: The study's sieve series (mm); 0 is the pan.
-SIEVE_SERIES_MM = (0.0, 0.5, 1.0, 1.41, 2.0, 2.83, 4.0, 5.66, 8.0)
 #: Relative tolerance of "size <= aperture" (a 0.5 mm fine passes the 0.5 mm sieve).
 SIZE_RTOL = 1e-9
 GSD_COLUMNS = ("method", "param", "size_mm", "s_over_df", "cum_mass_fraction")
@@ -219,10 +218,10 @@ class GSD:
     def quantiles(self) -> dict[str, float]:
         return {"d10_mm": self.quantile(0.1), "d50_mm": self.quantile(0.5), "d90_mm": self.quantile(0.9)}
 
-    def on_sieves(self, sieves=None) -> "GSD":
-        """F at each aperture of the sieve series; a last point at the largest granule if it is
-        above the top sieve, so that the table ends at 1."""
-        sieves = np.asarray(SIEVE_SERIES_MM if sieves is None else sieves, float)
+    def on_sieves(self, sieves) -> "GSD":
+        """F at each aperture of a sieve series (mm, ascending, 0 = pan: a run's manifest holds it);
+        a last point at the largest granule if it is above the top sieve, so that the table ends at 1."""
+        sieves = np.asarray(sieves, float)
         cum = self.at(sieves)
         if self.size_mm[-1] > sieves[-1] * (1 + SIZE_RTOL):
             sieves, cum = np.r_[sieves, self.size_mm[-1]], np.r_[cum, 1.0]
@@ -239,7 +238,7 @@ def continuous_gsd(size_mm: np.ndarray, mass: np.ndarray) -> GSD:
     return GSD(sizes, cum)
 
 
-def sieve_gsd(size_mm: np.ndarray, mass: np.ndarray, sieves=SIEVE_SERIES_MM) -> GSD:
+def sieve_gsd(size_mm: np.ndarray, mass: np.ndarray, sieves) -> GSD:
     """The continuous GSD of (size, mass) on the sieve series (see GSD.on_sieves)."""
     return continuous_gsd(size_mm, mass).on_sieves(sieves)
 
@@ -249,6 +248,17 @@ def gsd_rows(gsd: GSD, method: str, param: str, fine_diameter_mm: float) -> dict
     n = len(gsd.size_mm)
     return {"method": np.full(n, method), "param": np.full(n, param), "size_mm": gsd.size_mm,
             "s_over_df": gsd.size_mm / fine_diameter_mm, "cum_mass_fraction": gsd.cum_mass_fraction}
+
+
+def write_gsd(path, gsd: GSD, method: str, param: str, fine_diameter_mm: float, record: dict) -> Path:
+    """gsd.csv and its record (gsd.json beside it): method, param, d_f and where the GSD came from
+    (run, point, frame, sieve series, ...). The report reads the record, never the path."""
+    from granuflow.io.tables import write_csv, write_json
+
+    path = write_csv(path, gsd_rows(gsd, method, param, fine_diameter_mm))
+    write_json(Path(path).with_suffix(".json"), {"method": method, "param": param,
+                                                  "fine_diameter_mm": fine_diameter_mm, **record})
+    return path
 
 
 def read_gsd_csv(path, method: str | None = None, param: str | None = None) -> tuple[str, GSD, float]:
@@ -273,12 +283,13 @@ def read_gsd_csv(path, method: str | None = None, param: str | None = None) -> t
 
 
 # ---------------------------------------------------------------- comparison
-def distances(a: GSD, b: GSD) -> dict[str, float]:
+def distances(a: GSD, b: GSD, grid=None) -> dict[str, float]:
     """Kolmogorov-Smirnov sup|Fa - Fb| and Wasserstein-1 on ln(size): integral |Fa - Fb| d ln s.
 
-    Sizes <= 0 (the pan) are left out of the log axis; both CDFs are steps between the
-    union of their sizes."""
-    grid = np.union1d(a.size_mm, b.size_mm)
+    Both CDFs are steps; they are compared at the union of their sizes, or only at ``grid``
+    (a sieve series: then nothing above its top aperture counts, where a sieve only knows
+    that the mass is larger). Sizes <= 0 (the pan) are left out of the log axis."""
+    grid = np.union1d(a.size_mm, b.size_mm) if grid is None else np.unique(np.asarray(grid, float))
     grid = grid[grid > 0]
     diff = np.abs(a.at(grid) - b.at(grid))
     w1 = float(np.sum(diff[:-1] * np.diff(np.log(grid)))) if len(grid) > 1 else 0.0

@@ -8,16 +8,17 @@ GSD (sieve method): F(a) = mass that passed aperture a (everything on finer leve
 the pan) / total; F(0) = 0. If the top plate retained mass, a last point at the next
 size up (the smallest skipped aperture, else the top aperture x sqrt 2: an open bin)
 makes the table end at 1, as the gsd.csv contract requires. Sizes within 0.5 % of an
-entry of gsd.SIEVE_SERIES_MM are written as that entry (1.414... mm -> 1.41), so that the
-step functions of the network methods and of sieving jump at the same sizes and KS/W1
-compare distributions, not rounding.
+entry of the run's sieve series (its manifest) are written as that entry (1.414... mm -> 1.41),
+so that the step functions of the network methods and of sieving jump at the same sizes and
+KS/W1 compare distributions, not rounding.
+
+The run's end (steady or time limit, and when) is its completion record's; the levels and
+masses are its manifest's: nothing here re-reads the log.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,8 +28,8 @@ from granuflow.analysis import gsd as gsdmod
 from granuflow.errors import DeckError, EngineError
 from granuflow.io.dump import read_state
 from granuflow.io.tables import write_csv
+from granuflow.rundir import read_completion, read_manifest
 
-END_RE = re.compile(r"^GRANUFLOW end reason=(\S+) step=(\d+) t=(\S+)")
 LEVEL_COLUMNS = ("aperture_mm", "z_plate", "mass", "mass_fraction", "n_particles", "n_fines", "n_seeds")
 #: The dump prints masses with 6 significant digits (%g): the mass check allows that
 #: rounding; the particle count check is exact.
@@ -47,6 +48,9 @@ class SieveResult:
     end_time: float
     skipped_mm: list[float]
     fine_diameter_mm: float
+    sieve_series_mm: tuple[float, ...]
+    mode: str  # shaking mode
+    record: dict  # where it came from (run, point, frame, series), for gsd.json
 
     @property
     def total(self) -> float:
@@ -64,7 +68,7 @@ class SieveResult:
             cum.append(1.0)
         cum = np.minimum(np.maximum.accumulate(np.array(cum)), 1.0)
         cum[-1] = 1.0 if cum[-1] > 1.0 - 1e-12 else cum[-1]
-        return gsdmod.GSD(series_size(np.array(sizes)), cum)
+        return gsdmod.GSD(series_size(np.array(sizes), self.sieve_series_mm), cum)
 
     def level_rows(self) -> list[dict]:
         return [{"aperture_mm": a, "z_plate": z, "mass": m, "mass_fraction": m / self.total,
@@ -73,9 +77,9 @@ class SieveResult:
                                             self.n_fines, self.n_seeds)]
 
 
-def series_size(size_mm: np.ndarray, rtol: float = 5e-3) -> np.ndarray:
-    """Snap sizes to the design's sieve series labels (gsd.SIEVE_SERIES_MM) when within rtol."""
-    series = np.asarray(gsdmod.SIEVE_SERIES_MM, float)
+def series_size(size_mm: np.ndarray, series_mm, rtol: float = 5e-3) -> np.ndarray:
+    """Snap sizes to the sieve series' labels when within rtol (1.41421 mm -> 1.41)."""
+    series = np.asarray(series_mm, float)
     out = np.asarray(size_mm, float).copy()
     for k, v in enumerate(out):
         near = np.flatnonzero(np.isclose(series, v, rtol=rtol, atol=0.0))
@@ -84,32 +88,17 @@ def series_size(size_mm: np.ndarray, rtol: float = 5e-3) -> np.ndarray:
     return out
 
 
-def end_of_run(log: Path) -> tuple[str, float]:
-    """(reason, time) from the deck's `GRANUFLOW end` line: steady or time_limit."""
-    if not log.exists():
-        raise DeckError(f"{log} not found; run the deck first with `granuflow run {log.parent}`")
-    for line in reversed(log.read_text(errors="replace").splitlines()):
-        m = END_RE.match(line.strip())
-        if m:
-            return m.group(1), float(m.group(3))
-    raise EngineError(f"{log} has no 'GRANUFLOW end' line: the sieve run did not finish; re-run it")
-
-
 def analyse(run_dir: str | Path) -> SieveResult:
     run_dir = Path(run_dir)
-    manifest_path = run_dir / "manifest.json"
-    if not manifest_path.exists():
-        raise DeckError(f"{run_dir} has no manifest.json: not a sieve deck; render one with "
-                        "`granuflow render CONFIG --scene sieve ...`")
-    manifest = json.loads(manifest_path.read_text())
-    if manifest.get("scene", "sieve") != "sieve":
-        raise DeckError(f"{run_dir} is a '{manifest['scene']}' run; `granuflow sieve` needs a sieve run")
-    info = manifest["info"]
-    final = run_dir / "post/final.atoms"
-    if not final.exists():
-        raise DeckError(f"{final} not found; run the deck first with `granuflow run {run_dir}`")
-    state = read_state(final)
-    reason, t_end = end_of_run(run_dir / "log.liggghts")
+    manifest = read_manifest(run_dir)
+    if manifest.scene != "sieve":
+        raise DeckError(f"{run_dir} is a '{manifest.scene}' run; `granuflow sieve` needs a sieve run")
+    done = read_completion(run_dir)
+    if done.end_reason is None:
+        raise EngineError(f"{run_dir}: the completion record has no end reason: the sieve run did not finish; "
+                          f"run it again with `granuflow run --force {run_dir}`")
+    info = manifest.info
+    state = read_state(run_dir / manifest.run.frames["final"]["atoms"])
     z = state.x[:, 2]
     rows = {k: [] for k in ("a", "zp", "m", "n", "f", "s")}
     seen = np.zeros(len(state), bool)
@@ -120,24 +109,28 @@ def analyse(run_dir: str | Path) -> SieveResult:
         rows["zp"].append(lev["z_plate"])
         rows["m"].append(float(state.mass[inside].sum()))
         rows["n"].append(int(inside.sum()))
-        rows["f"].append(int((inside & (state.type == 1)).sum()))
-        rows["s"].append(int((inside & (state.type == 2)).sum()))
-    total = info["total_mass"]
-    placed = info.get("particles", len(state))
+        rows["f"].append(int((inside & (state.type == manifest.fine_type)).sum()))
+        rows["s"].append(int((inside & (state.type == manifest.seed_type)).sum()))
+    total, placed = info["total_mass"], info["particles"]
     if not seen.all() or len(state) != placed or abs(float(state.mass.sum()) - total) > MASS_RTOL * total:
         raise EngineError(f"{run_dir}: mass not conserved ({state.mass.sum():.6g} kg in levels vs "
                           f"{total:.6g} kg placed; {len(state)} of {placed} particles, {int((~seen).sum())} outside every "
                           "level); check the lid and the log")
-    cfg = manifest.get("config", {}).get("values", {})
-    d_f = cfg.get("particles", {}).get("fines", {}).get("diameter", float(2 * state.radius.min()))
+    record = {"run": str(run_dir), "scene": "sieve", "point": {"fill": manifest.point.fill,
+                                                                "liquid": manifest.point.liquid},
+              "frame": "final", "config_hash": manifest.config.hash,
+              "sieve_series_mm": list(manifest.sieve_series_mm), "end_reason": done.end_reason,
+              "end_time_s": done.end_time, "apertures_skipped_mm": info["apertures_skipped_mm"]}
     return SieveResult(np.array(rows["a"]), np.array(rows["zp"]), np.array(rows["m"]), np.array(rows["n"]),
-                       np.array(rows["f"]), np.array(rows["s"]), reason, t_end,
-                       list(info.get("apertures_skipped_mm", [])), d_f * 1e3)
+                       np.array(rows["f"]), np.array(rows["s"]), done.end_reason, float(done.end_time),
+                       list(info["apertures_skipped_mm"]), manifest.fine_diameter * 1e3, manifest.sieve_series_mm,
+                       info["shaking"]["mode"], record)
 
 
-def write_gsd_csv(path: str | Path, result: SieveResult, param: str = "") -> Path:
-    """gsd.csv (method `sieve`), the same columns and writer as the network methods."""
-    return write_csv(path, gsdmod.gsd_rows(result.gsd(), "sieve", param, result.fine_diameter_mm))
+def write_gsd_csv(path: str | Path, result: SieveResult, param: str | None = None) -> Path:
+    """gsd.csv (method `sieve`, param = the shaking mode) and its record, as the network methods write theirs."""
+    param = result.mode if param is None else param
+    return gsdmod.write_gsd(path, result.gsd(), "sieve", param, result.fine_diameter_mm, result.record)
 
 
 def write_levels_csv(path: str | Path, result: SieveResult) -> Path:

@@ -19,12 +19,12 @@ import numpy as np
 
 from granuflow.analysis.granules import leiden_granules, nmi, resolve_iterations
 from granuflow.analysis.gsd import continuous_gsd, distances, granule_table, seed_mask
-from granuflow.analysis.pipeline import load_network
+from granuflow.analysis.pipeline import frame_input, load_network
 
 
 def _network(atoms, pairs, particles, seed):
     if atoms is not None:
-        return (*load_network(atoms, pairs), str(atoms))
+        return (*load_network(frame_input(atoms, None, pairs)), str(atoms))
     from granuflow.bench.network import synthetic_packing, write_atom_dump
 
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-leiden-"))
@@ -32,7 +32,7 @@ def _network(atoms, pairs, particles, seed):
         box, table = synthetic_packing(particles, seed)
         path = work / "atoms.dump"
         write_atom_dump(path, box, table)
-        state, net = load_network(path)
+        state, net = load_network(frame_input(path))
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return state, net, f"synthetic packing, seed {seed}"

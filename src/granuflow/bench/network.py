@@ -143,13 +143,14 @@ def _load_average() -> str:
 
 
 # ---------------------------------------------------------------- the benchmark
-def _analyse_once(atoms, pairs, model, seed, work) -> tuple[list, dict]:
+def _analyse_once(inp, seed, work) -> tuple[list, dict]:
     """One pass of every stage, timed; returns the stage rows and what the table reports."""
     from granuflow.analysis.bridges import bridge_network, pairs_from_dump, pairs_from_state
     from granuflow.analysis.granules import detect
     from granuflow.analysis.gsd import granule_table, seed_mask
     from granuflow.analysis.pipeline import GranuleResult, fine_diameter_mm, load_frame, write_granules
 
+    atoms, pairs, model = inp.atoms, inp.pairs, inp.model
     timer = StageTimer()
     with timer.stage("read atom dump" + (" + pair dump" if pairs else "")):
         state, pair_frame = load_frame(atoms, pairs, 0, DEFAULT_PAIR_KEYWORDS)
@@ -165,13 +166,13 @@ def _analyse_once(atoms, pairs, model, seed, work) -> tuple[list, dict]:
         leiden = detect(net, "leiden", resolution=1.0, seed=seed, positions=state.x, mass=state.mass)
     with timer.stage("granule tables + GSDs (both methods)"):
         seeds, d_f = seed_mask(state), fine_diameter_mm(state)
-        results = {p.method: GranuleResult(state, net, p, granule_table(state, p.labels, seeds), d_f)
-                   for p in (comp, leiden)}
+        results = {p.method: GranuleResult(state, net, p, granule_table(state, p.labels, seeds), d_f,
+                                           inp.sieve_series_mm) for p in (comp, leiden)}
         for r in results.values():
             r.gsd(), r.sieve_gsd()
     with timer.stage("write labels/granules/gsd CSV + JSON"):
         for name, res in results.items():
-            write_granules(res, work / name, {"atoms": atoms}, {"method": name})
+            write_granules(res, work / name, inp, {"method": name})
     facts = {"n": len(state), "n_edges": len(net), "component": comp.n_granules, "leiden": leiden.n_granules,
              "modularity": leiden.info["modularity"], "iterations": leiden.info["n_iterations"]}
     return timer.rows, facts
@@ -181,14 +182,15 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
                   repeat: int = 1) -> str:
     """Time every stage (minimum over ``repeat`` passes, peak memory the maximum) and return
     (and optionally write) a markdown or CSV table."""
-    from granuflow.analysis.bridges import BridgeModel, pairs_from_state
+    from granuflow.analysis.bridges import pairs_from_state
+    from granuflow.analysis.pipeline import frame_input
+    from granuflow.physics import BridgeModel
 
     # the goal is one core: polars (the dump reader's fast path) gets one thread unless told otherwise
     os.environ.setdefault("POLARS_MAX_THREADS", "1")
     own_dir = workdir is None
     work = Path(tempfile.mkdtemp(prefix="granuflow-bench-")) if own_dir else Path(workdir)
     work.mkdir(parents=True, exist_ok=True)
-    model = BridgeModel()
     try:
         box, table = synthetic_packing(n_particles, seed)
         atoms = work / "atoms.dump"
@@ -198,11 +200,12 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
             from granuflow.io.dump import AtomDumpReader, state_from_frame
 
             st = state_from_frame(AtomDumpReader(atoms)[0])
-            i, j = pairs_from_state(st, model)
+            i, j = pairs_from_state(st, BridgeModel.study())
             pairs = work / "pairs.dump"
             write_pair_dump(pairs, box, table, i, j)
             del st, i, j
         del table
+        inp = frame_input(atoms, 0, pairs)
         import igraph  # noqa: F401  (imports, ~0.5 s, are not timed)
         try:
             import polars  # noqa: F401  (the dump reader's fast path; one thread, see run_benchmark)
@@ -212,7 +215,7 @@ def run_benchmark(n_particles: int, seed: int = 0, with_pairs: bool = False, wor
         load_before = _load_average()
         passes = []
         for _ in range(max(1, repeat)):
-            rows, facts = _analyse_once(atoms, pairs, model, seed, work)
+            rows, facts = _analyse_once(inp, seed, work)
             passes.append(rows)
             gc.collect()
         rows = [(name, min(p[k][1] for p in passes), max(p[k][2] for p in passes))

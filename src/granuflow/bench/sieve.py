@@ -46,17 +46,17 @@ def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float
                 raw["sieve"]["time_limit"] = time_limit
             s = config.Study(config.validate(raw), path=config_path)
             out = workdir / f"{mode}.seed{seed}"
-            render(s, "sieve", Point(fill, liquid), out, source=source)
+            render(s, "sieve", Point(fill, liquid), out, source=source, force=True)
             load = os.getloadavg()[0]
             record = run(out, np=np, force=True)
             runs[(mode, seed)] = _entry(out, record, load)
     return summarize(runs, seeds)
 
 
-def _entry(out: Path, record: dict, load: float | None = None) -> dict:
+def _entry(out: Path, record, load: float | None = None) -> dict:
     result = sieving.analyse(out)
-    return {"engine_s": record["wall_seconds"], "load_before": load, "end": result.end_reason,
-            "t_end": result.end_time, "gsd": result.gsd(), "steps": record.get("steps"), "dir": str(out)}
+    return {"engine_s": record.wall_seconds, "load_before": load, "end": result.end_reason,
+            "t_end": result.end_time, "gsd": result.gsd(), "steps": record.steps, "dir": str(out)}
 
 
 def summarize(runs: dict, seeds) -> dict:

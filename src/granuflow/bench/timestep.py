@@ -18,19 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from granuflow import config
-from granuflow.analysis.bridges import BridgeModel
 from granuflow.analysis.gsd import distances
-from granuflow.analysis.pipeline import analyse
+from granuflow.analysis.pipeline import analyse, frame_input
 from granuflow.engine.runner import run
 from granuflow.errors import EngineError
 from granuflow.io.tables import write_csv
 from granuflow.scenes.render import Point, render
-
-
-def _model(study: config.Study) -> BridgeModel:
-    q = study["liquid"]
-    return BridgeModel(q["surface_tension"], q["viscosity"], q["contact_angle"], q["min_separation_ratio"],
-                       q["max_separation_ratio"], q["bridge_volume_fraction"])
 
 
 def _variant(study: config.Study, fraction: float) -> config.Study:
@@ -49,13 +42,11 @@ def _measure(study, deck: Path, np: int, reference=None) -> dict:
         lines = str(exc).splitlines()
         why = lines[-1].strip().removeprefix("log: ") if len(lines) > 1 else lines[0].split(" failed: ")[-1]
         return {"status": "unstable", "wall_s": time.perf_counter() - t0, "why": why}
-    post = deck / "post"
-    res = analyse(post / "final.atoms", post / "final.pairs", method="leiden", model=_model(study),
-                  resolution=1.0, seed=study["seed"])
-    out = {"status": "ok", "wall_s": record["wall_seconds"], "steps": record["steps"], "bridges": len(res.network),
+    res = analyse(frame_input(deck, "final"), method="leiden", resolution=1.0, seed=study["seed"])
+    out = {"status": "ok", "wall_s": record.wall_seconds, "steps": record.steps, "bridges": len(res.network),
            "d50_mm": res.gsd().quantile(0.5), "gsd": res.sieve_gsd()}
     if reference is not None:
-        d = distances(out["gsd"], reference["gsd"])
+        d = distances(out["gsd"], reference["gsd"], res.sieve_series_mm)
         out.update(ks=d["ks"], w1_log=d["w1_log"], bridges_rel=out["bridges"] / reference["bridges"] - 1)
     return out
 
@@ -65,14 +56,14 @@ def run_benchmark(config_path: Path, fill: float, liquid: float, fractions, work
     study = config.load(config_path)
     workdir = Path(workdir)
     fill_dir = workdir / "fill"
-    render(study, "fill", Point(fill), fill_dir)
+    render(study, "fill", Point(fill), fill_dir, force=True)
     run(fill_dir, np=np)
     fractions = sorted(fractions)
     rows, reference = [], None
     for k in fractions:
         variant = _variant(study, k)
         deck = workdir / f"granulate_k{k:g}"
-        render(variant, "granulate", Point(fill, liquid), deck, source=fill_dir)
+        render(variant, "granulate", Point(fill, liquid), deck, source=fill_dir, force=True)
         m = _measure(variant, deck, np, reference)
         reference = reference or (m if m["status"] == "ok" else None)
         rows.append((f"{k:g}", f"{variant['simulation']['timestep']:.3g}", np, m))

@@ -11,102 +11,118 @@ import click
 from granuflow.cli import cli
 from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS
 
-ATOMS = click.argument("atoms", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+TARGET = click.argument("target", metavar="RUN_OR_ATOMS", type=click.Path(exists=True, path_type=Path))
 
 
 _FRAME_OPTIONS = [
+    click.option("--frame", default=None,
+                 help="A run directory's declared frame (start, final; default final) or an index in an atom "
+                      "dump (-1 = last, the default)."),
     click.option("--pairs", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
-                 help="pair/gran/local dump (same step as the atom frame); default: find pairs by KD-tree."),
+                 help="pair/gran/local dump (same step as the atom frame); a run's frame brings its own; "
+                      "default for a dump: pairs by KD-tree."),
     click.option("--pair-keywords", default=" ".join(DEFAULT_PAIR_KEYWORDS),
                  help="Keywords of the compute pair/gran/local that wrote --pairs (decodes c_ID[k])."),
-    click.option("--frame", type=int, default=-1, help="Frame index in ATOMS (-1 = last)."),
     click.option("--density", type=float, default=None, help="Solid density [kg/m^3] for dumps without a mass column."),
 ]
 
 
 def frame_options(fn):
-    """--pairs, --pair-keywords, --frame, --density: which snapshot and which pair source."""
+    """--frame, --pairs, --pair-keywords, --density: which snapshot and which pair source."""
     for option in reversed(_FRAME_OPTIONS):
         fn = option(fn)
     return fn
 
 
-def model_options(fn):
-    """The bridge model flags (defaults: the study's Table 3 and config/config.yaml)."""
-    @click.option("--surface-tension", type=float, default=0.073, help="Surface tension [N/m].")
-    @click.option("--viscosity", type=float, default=1e-3, help="Binder viscosity [Pa s].")
-    @click.option("--contact-angle", type=float, default=0.0, help="Contact angle [degrees].")
-    @click.option("--min-sep-ratio", type=float, default=0.02,
-                  help="LIGGGHTS minSeparationDistanceRatio: lubrication cap gap/rEff [-].")
-    @click.option("--max-sep-ratio", type=float, default=1.1,
-                  help="LIGGGHTS maxSeparationDistanceRatio: bridge cutoff (ratio-1)(ri+rj) [-].")
-    @click.option("--bridge-volume-fraction", type=float, default=0.05,
-                  help="Share of the pair's liquid in a bridge [-].")
-    @functools.wraps(fn)
-    def wrapper(*args, surface_tension, viscosity, contact_angle, min_sep_ratio, max_sep_ratio,
-                bridge_volume_fraction, **kwargs):
-        from granuflow.analysis.bridges import BridgeModel
+#: flag -> BridgeModel field (the config's `liquid` keys)
+_MODEL_FLAGS = {
+    "surface_tension": ("--surface-tension", "Surface tension [N/m]."),
+    "viscosity": ("--viscosity", "Binder viscosity [Pa s]."),
+    "contact_angle": ("--contact-angle", "Contact angle [degrees]."),
+    "min_separation_ratio": ("--min-sep-ratio", "LIGGGHTS minSeparationDistanceRatio: lubrication cap gap/rEff [-]."),
+    "max_separation_ratio": ("--max-sep-ratio", "LIGGGHTS maxSeparationDistanceRatio: bridge cutoff (ratio-1)(ri+rj) [-]."),
+    "bridge_volume_fraction": ("--bridge-volume-fraction", "Share of the pair's liquid in a bridge [-]."),
+}
 
-        model = BridgeModel(surface_tension, viscosity, contact_angle, min_sep_ratio, max_sep_ratio,
-                            bridge_volume_fraction)
-        return fn(*args, model=model, **kwargs)
+
+def model_options(fn):
+    """The bridge-model flags: overrides of the model the run was rendered with (its manifest), or of
+    the study's defaults for a dump outside any run. Collected into ``model_overrides``."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        return fn(*args, model_overrides={k: kwargs.pop(k) for k in _MODEL_FLAGS}, **kwargs)
+    for name, (flag, text) in reversed(_MODEL_FLAGS.items()):
+        wrapper = click.option(flag, name, type=float, default=None,
+                               help=f"{text} Default: the run's model (manifest), else the study's.")(wrapper)
     return wrapper
 
 
 @cli.command()
-@ATOMS
+@TARGET
 @frame_options
 @model_options
+@click.option("--seed-type", type=int, default=None, help="Atom type of the seeds (default: the run's, else the larger size class).")
+@click.option("--fine-diameter", type=float, default=None, help="d_f for s/d_f [m] (default: the run's, else the smallest diameter).")
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="edges.csv to write (+ .json provenance).")
-def bridges(atoms, pairs, pair_keywords, frame, density, model, out):
-    """Liquid-bridge network of one ATOMS frame: edges.csv with id_i,id_j,gap [m],
-    f_cap,f_visc_n,f_visc_t,f_bridge [N] (f_bridge = |F_cap + F_visc|)."""
-    from granuflow.analysis.pipeline import load_network, write_edges
+def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_type, fine_diameter, out):
+    """Liquid-bridge network of one frame of a run directory or an atom dump: edges.csv with
+    id_i,id_j,gap [m], f_cap,f_visc_n,f_visc_t,f_bridge [N] (f_bridge = |F_cap + F_visc|)."""
+    from granuflow.analysis.pipeline import frame_input, load_network, write_edges
 
-    state, net = load_network(atoms, pairs, frame, pair_keywords, density, model)
-    write_edges(net, out, {"atoms": atoms, "pairs": pairs}, model, "pair dump" if pairs else "kd-tree")
+    inp = frame_input(target, frame, pairs, model_overrides, seed_type, fine_diameter)
+    state, net = load_network(inp, pair_keywords, density)
+    write_edges(net, out, {"atoms": inp.atoms, "pairs": inp.pairs}, inp.model, "pair dump" if inp.pairs else "kd-tree")
     click.echo(f"{len(net)} bridges among {len(state)} particles (step {state.timestep}) -> {out}")
 
 
 @cli.command()
-@ATOMS
+@TARGET
 @frame_options
 @model_options
 @click.option("--method", type=click.Choice(["component", "leiden"]), default="leiden", help="Granule definition.")
-@click.option("--zeta", type=float, default=0.6, help="component: fraction of weakest bridges dropped [-].")
-@click.option("--resolution", type=float, default=1.0, help="leiden: modularity resolution gamma [-].")
+@click.option("--param", type=float, default=None, help="The method's parameter: zeta (component) or gamma (leiden).")
+@click.option("--zeta", type=float, default=None, help="component: fraction of weakest bridges dropped [-] (default 0.6).")
+@click.option("--resolution", type=float, default=None, help="leiden: modularity resolution gamma [-] (default 1).")
 @click.option("--seed", type=int, default=0, help="leiden: random seed (first of --n-seeds).")
 @click.option("--n-seeds", type=int, default=1, help="leiden: seeds to run; >1 gives a consensus + NMI.")
 @click.option("--backend", type=click.Choice(["igraph", "leidenalg"]), default="igraph", help="leiden implementation.")
 @click.option("--iterations", default="auto", show_default=True,
               help="leiden: iterations; -1 = until stable; auto = 2, or 1 above 1e6 bridges (see README).")
 @click.option("--seed-type", type=int, default=None,
-              help="Atom type of the seed particles (default: larger size class).")
-@click.option("--fine-diameter", type=float, default=None, help="d_f for s/d_f [m] (default: smallest diameter).")
+              help="Atom type of the seed particles (default: the run's, else the larger size class).")
+@click.option("--fine-diameter", type=float, default=None,
+              help="d_f for s/d_f [m] (default: the run's, else the smallest diameter).")
 @click.option("--plot/--no-plot", default=True, help="Write gsd.png.")
 @click.option("--vtk/--no-vtk", default=False, help="Write granules.vtk (particles coloured by granule).")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Output directory.")
-def granules(atoms, pairs, pair_keywords, frame, density, model, method, zeta, resolution, seed, n_seeds, backend,
-             iterations, seed_type, fine_diameter, plot, vtk, out):
-    """Granules of one ATOMS frame: labels.csv, granules.csv, gsd.csv, gsd_sieve.csv, summary.json
-    (+ gsd.png, granules.vtk) in OUT."""
-    from granuflow.analysis.pipeline import find_granules, load_network, write_granules
+def granules(target, frame, pairs, pair_keywords, density, model_overrides, method, param, zeta, resolution, seed,
+             n_seeds, backend, iterations, seed_type, fine_diameter, plot, vtk, out):
+    """Granules of one frame of a run directory (RUN --frame final) or of an atom dump: labels.csv,
+    granules.csv, gsd.csv (+ its record gsd.json), gsd_sieve.csv, summary.json (+ gsd.png, granules.vtk) in OUT."""
+    from granuflow.analysis.pipeline import find_granules, frame_input, load_network, write_granules
     from granuflow.report.figures import plot_gsd, write_vtk
 
+    knob = "zeta" if method == "component" else "resolution"
+    given = {"zeta": zeta, "resolution": resolution}[knob]
+    if param is not None and given is not None and param != given:
+        raise click.BadParameter(f"--param {param:g} and --{knob} {given:g} disagree; give one", param_hint="--param")
+    value = param if param is not None else given if given is not None else {"zeta": 0.6, "resolution": 1.0}[knob]
     if method == "leiden":
         from granuflow.analysis.granules import resolve_iterations
 
         resolve_iterations(iterations, 0)  # a bad value fails before the dumps are read
-    state, net = load_network(atoms, pairs, frame, pair_keywords, density, model)
-    args = {"zeta": zeta} if method == "component" else {
-        "resolution": resolution, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
-    result = find_granules(state, net, method, seed_type, fine_diameter, **args)
-    params = {"method": method, **args, "frame": frame, "seed_type": seed_type, "bridge_model": model.as_dict(),
-              "pair_source": "pair dump" if pairs else "kd-tree"}
-    write_granules(result, out, {"atoms": atoms, "pairs": pairs}, params)
+    inp = frame_input(target, frame, pairs, model_overrides, seed_type, fine_diameter)
+    state, net = load_network(inp, pair_keywords, density)
+    args = {"zeta": value} if method == "component" else {
+        "resolution": value, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
+    result = find_granules(state, net, method, inp, **args)
+    params = {"method": method, **args, "frame": inp.frame_name or inp.frame, "seed_type": inp.seed_type,
+              "bridge_model": inp.model.as_dict(), "pair_source": "pair dump" if inp.pairs else "kd-tree"}
+    write_granules(result, out, inp, params)
     if plot:
+        where = f"f = {inp.point.fill:g}, L = {inp.point.liquid:g}, " if inp.point and inp.point.liquid else ""
         plot_gsd([(f"{method} {result.partition.param}", result.gsd())], out / "gsd.png", result.fine_diameter_mm,
-                 f"{atoms.name}, step {state.timestep}")
+                 f"{where}{inp.frame_name or inp.atoms.name}, step {state.timestep}", inp.sieve_series_mm)
     if vtk:
         write_vtk(state, result.partition.labels, out / "granules.vtk")
     s = result.summary()

@@ -30,7 +30,7 @@ def check(config: Path) -> None:
 
 @cli.command()
 @click.argument("config", type=click.Path(path_type=Path))
-@click.option("--scene", required=True, help="Scene to render: fill, granulate, sieve.")
+@click.option("--scene", required=True, type=click.Choice(["fill", "granulate", "sieve"]), help="Scene to render.")
 @click.option("--fill", "fill", type=float, required=True, help="Fill level f (fraction, e.g. 0.04).")
 @click.option("--liquid", type=float, default=None, help="Liquid content L on the seeds (fraction, e.g. 0.12).")
 @click.option("--from", "source", type=click.Path(path_type=Path), default=None,
@@ -58,9 +58,8 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
     from granuflow.engine.runner import run as run_deck
 
     record = run_deck(deck, np=np, launcher=launcher, force=force, fresh=fresh)
-    end = record.get("markers", {}).get("end", {})
-    why = f", ended by {end['reason']}" if end.get("reason") else ""
-    click.echo(f"{record['scene']} complete: {record.get('steps')} steps in {record['wall_seconds']} s{why}")
+    why = f", ended by {record.end_reason}" if record.end_reason else ""
+    click.echo(f"{record.scene} complete: {record.steps} steps in {record.wall_seconds} s{why}")
 
 
 @bench.command("timestep")

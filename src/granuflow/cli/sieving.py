@@ -20,15 +20,12 @@ from granuflow.cli.analysis import bench
               help="Plot of the level masses and the GSD. Default: beside --out as gsd.png.")
 @click.option("--param", default=None, help="gsd.csv `param` column. Default: the shaking mode.")
 def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path | None, param: str | None) -> None:
-    """GSD of a finished sieve run DIR: the mass retained on each sieve."""
-    import json
-
+    """GSD of a finished sieve run DIR: the mass retained on each sieve (gsd.csv + its record gsd.json)."""
     from granuflow.analysis import sieve as sieving
 
     result = sieving.analyse(run_dir)
     out = out or run_dir / "post" / "gsd.csv"
-    mode = json.loads((run_dir / "manifest.json").read_text())["info"]["shaking"]["mode"]
-    sieving.write_gsd_csv(out, result, param if param is not None else mode)
+    sieving.write_gsd_csv(out, result, param)
     sieving.write_levels_csv(levels or out.with_name("levels.csv"), result)
     sieving.plot(plot_path or out.with_name("gsd.png"), result)
     g = result.gsd()

@@ -6,6 +6,7 @@ Validation happens here and nowhere else: everything downstream trusts a `Study`
 from __future__ import annotations
 
 import copy
+import functools
 import hashlib
 import json
 import math
@@ -40,7 +41,9 @@ def read_yaml(text: str):
 
 
 # ---------------------------------------------------------------- schema
+@functools.lru_cache(maxsize=1)
 def load_schema() -> dict:
+    """The config schema (read once; callers must not modify it)."""
     return read_yaml(schema_path().read_text())
 
 
@@ -129,6 +132,42 @@ def validate(data: dict, source: str = "config") -> dict:
     return data
 
 
+def _section(name: str) -> tuple[dict, dict]:
+    schema = load_schema()
+    return schema, _resolve(schema, schema["properties"][name])
+
+
+def section_defaults(name: str) -> dict:
+    """The schema's default of every key of section ``name`` that has one."""
+    schema, node = _section(name)
+    return {k: copy.deepcopy(_resolve(schema, v)["default"]) for k, v in node["properties"].items()
+            if "default" in _resolve(schema, v)}
+
+
+def check_section(name: str, values: dict, source: str = "config") -> None:
+    """Validate ``values`` as the complete section ``name`` (same bounds and messages as a config)."""
+    schema, node = _section(name)
+    wrapper = {"type": "object", "properties": {name: node}, "$defs": schema.get("$defs", {})}
+    validator = jsonschema.Draft202012Validator(wrapper)
+    errors = sorted(validator.iter_errors({name: values}), key=lambda e: list(map(str, e.absolute_path)))
+    if errors:
+        raise ConfigError("\n".join(f"{source}: {_describe(e)}" for e in errors))
+
+
+def sieve_series_mm(apertures=None) -> tuple[float, ...]:
+    """Sieve apertures [m] (default: the schema's, the study's series) as the series every GSD is
+    binned on: ascending, pan (0) first, in mm as the study labels them (3 significant digits:
+    1.41, 2.83, 5.66)."""
+    apertures = section_defaults("sieve")["apertures"] if apertures is None else apertures
+    return (0.0,) + tuple(sorted(float(f"{a * 1e3:.3g}") for a in apertures))
+
+
+def config_hash(values: dict) -> str:
+    """16 hex digits of the SHA-256 of the canonical JSON of ``values``: equal content, equal hash."""
+    canon = json.dumps(values, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(canon.encode()).hexdigest()[:16]
+
+
 # ---------------------------------------------------------------- derived quantities
 def segment_height(radius: float, area: float) -> float:
     """Height h of the circular segment of `radius` with the given area (bottom of the drum)."""
@@ -153,8 +192,29 @@ class Study:
     # -------- identity
     @cached_property
     def hash(self) -> str:
-        canon = json.dumps(self.cfg, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(canon.encode()).hexdigest()[:16]
+        return config_hash(self.cfg)
+
+    def restrict(self, keys) -> "Study":
+        """This study with only ``keys`` (sections or ``section.key``): what a scene may read. Reading
+        anything else is a KeyError, so a scene's declared keys are all that can change its deck."""
+        part: dict = {}
+        for key in keys:
+            section, _, sub = key.partition(".")
+            if sub:
+                part.setdefault(section, {})[sub] = copy.deepcopy(self.cfg[section][sub])
+            else:
+                part[section] = copy.deepcopy(self.cfg[section])
+        return Study(part, self.path)
+
+    # -------- what the analyses inherit
+    @cached_property
+    def bridge_model(self):
+        from granuflow.physics.bridge import BridgeModel
+
+        return BridgeModel.from_config(self.cfg["liquid"])
+
+    def sieve_series_mm(self) -> tuple[float, ...]:
+        return sieve_series_mm(self.cfg["sieve"]["apertures"])
 
     def __getitem__(self, key):
         return self.cfg[key]

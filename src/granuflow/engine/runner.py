@@ -1,14 +1,14 @@
 """`granuflow run DIR`: run a rendered deck to completion, or stop with the log line that says why.
 
+Scene-agnostic: everything it needs is in the run directory's manifest (granuflow.rundir).
 Guarantees: the completion marker (run.complete.json) is written last, after every
-expected output exists and the scene's post-processing ran; a failed run leaves no
+declared output exists and is non-empty; a failed run leaves no
 outputs in post/, a run.failed.json with the reason, and its restart files, so that
 running it again resumes from the last restart instead of starting over.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import os
@@ -23,7 +23,8 @@ from granuflow import __version__
 from granuflow.engine import launch
 from granuflow.engine.logwatch import LogState, LogWatcher
 from granuflow.errors import DeckError, EngineError
-from granuflow.scenes.deck import COMPLETE, FAILED, now, read_manifest, sha256
+from granuflow.rundir import (COMPLETE, FAILED, Completion, Manifest, now, read_completion, read_manifest, sha256,
+                              write_completion)
 
 log = logging.getLogger(__name__)
 LOG = "log.liggghts"
@@ -87,20 +88,20 @@ def _clear_outputs(run_dir: Path, keep: list[str] = ()) -> None:
                 shutil.rmtree(p) if p.is_dir() else p.unlink()
 
 
-def _fail(run_dir: Path, manifest: dict, reason: str, line: str = "") -> EngineError:
+def _fail(run_dir: Path, manifest: Manifest, reason: str, line: str = "") -> EngineError:
     # Partial outputs must not look usable; what a resume needs (written before any restart) stays.
     has_restart = latest_restart(run_dir) is not None
-    keep = manifest["run"].get("resume_keeps", []) if has_restart else []
+    keep = manifest.run.resume_keeps if has_restart else ()
     _clear_outputs(run_dir, keep)
-    (run_dir / FAILED).write_text(json.dumps({"scene": manifest["scene"], "reason": reason, "log_line": line,
+    (run_dir / FAILED).write_text(json.dumps({"scene": manifest.scene, "reason": reason, "log_line": line,
                                               "at": now()}, indent=2) + "\n")
     hint = f"; restart files kept: `granuflow run {run_dir}` resumes" if has_restart else ""
     quoted = f"\n  log: {line}" if line else ""
-    return EngineError(f"{manifest['scene']} run in {run_dir} failed: {reason}{hint}{quoted}")
+    return EngineError(f"{manifest.scene} run in {run_dir} failed: {reason}{hint}{quoted}")
 
 
-def _check_expectations(state: LogState, manifest: dict) -> tuple[str, str] | None:
-    expect = manifest.get("expect") or {}
+def _check_expectations(state: LogState, manifest: Manifest) -> tuple[str, str] | None:
+    expect = manifest.run.expect
     inserted = state.markers.get("inserted")
     if expect and inserted:
         for kind, want in expect.items():
@@ -117,22 +118,22 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     """Run the deck in `run_dir`; return the completion record. Raises EngineError/DeckError."""
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
-    plan = manifest["run"]
-    np = np or plan.get("np", 1)
-    launcher = launcher or plan.get("launcher", "mpirun")
+    plan = manifest.run
+    np = np or plan.np
+    launcher = launcher or plan.launcher
     if (run_dir / COMPLETE).exists() and not force:
         log.info("%s already complete (%s); use --force to run it again", run_dir, COMPLETE)
-        return json.loads((run_dir / COMPLETE).read_text())
+        return read_completion(run_dir)
     launch.command("in.liggghts", np=np, launcher=launcher)  # missing engine/launcher fails here, before any change
     if not os.access(run_dir, os.W_OK):
         raise DeckError(f"cannot write into {run_dir}; fix its permissions or render the deck elsewhere")
 
-    keeps = plan.get("resume_keeps", [])
+    keeps = plan.resume_keeps
     # A restart file is complete once the log shows a later thermo line (LIGGGHTS writes restarts
     # before thermo output): one cut short by a kill mid-write is never resumed from.
     last_step = LogWatcher(run_dir / LOG).poll().last.get("Step") if (run_dir / LOG).exists() else None
     upto = int(last_step) if last_step is not None else None
-    resume = latest_restart(run_dir, upto) if plan.get("resumable") and not (fresh or force) else None
+    resume = latest_restart(run_dir, upto) if plan.resumable and not (fresh or force) else None
     if resume and not all((run_dir / k).exists() for k in keeps):
         log.warning("%s: restart files found but %s missing; starting over", run_dir, ", ".join(keeps))
         resume = None
@@ -142,7 +143,7 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     for sub in ("post", "restart", "dumps"):
         (run_dir / sub).mkdir(exist_ok=True)
 
-    total = int(plan["max_steps"])
+    total = int(plan.max_steps)
     variables: dict[str, object] = {}
     deck, first = "in.liggghts", 0
     if resume:
@@ -152,8 +153,8 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
         log.info("resuming %s from %s (step %d of %d)", run_dir, path.name, first, total)
     (run_dir / LOG).unlink(missing_ok=True)
 
-    watcher = LogWatcher(run_dir / LOG, plan.get("vmax_limit"))
-    progress = _Progress(total, plan["timestep"], f"{manifest['scene']} {run_dir.name}")
+    watcher = LogWatcher(run_dir / LOG, plan.vmax_limit)
+    progress = _Progress(total, plan.timestep, f"{manifest.scene} {run_dir.name}")
     started, t0 = now(), time.monotonic()
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)  # scancel / Snakemake send SIGTERM
     try:
@@ -182,10 +183,10 @@ def _raise_interrupt(*_):
     raise KeyboardInterrupt
 
 
-def _conclude(run_dir: Path, manifest: dict, watcher: LogWatcher, proc, *, np, launcher, started, t0,
-              first) -> dict:
-    """Check what the finished engine left, post-process, and write the completion marker last."""
-    plan = manifest["run"]
+def _conclude(run_dir: Path, manifest: Manifest, watcher: LogWatcher, proc, *, np, launcher, started, t0,
+              first) -> Completion:
+    """Check what the finished engine left and write the completion marker last."""
+    plan = manifest.run
     state = watcher.poll()
     if state.problem:
         raise _fail(run_dir, manifest, state.problem, state.problem_line)
@@ -195,42 +196,20 @@ def _conclude(run_dir: Path, manifest: dict, watcher: LogWatcher, proc, *, np, l
     bad = _check_expectations(state, manifest)
     if bad:
         raise _fail(run_dir, manifest, *bad)
-    missing = [o for o in plan["outputs"] if not (run_dir / o).exists()]
-    if missing:
-        raise _fail(run_dir, manifest, f"LIGGGHTS finished but did not write {', '.join(missing)}",
-                    state.last_line)
-
-    module = importlib.import_module(f"granuflow.scenes.{manifest['scene']}")
-    if hasattr(module, "finalize"):
-        try:
-            module.finalize(run_dir, manifest)
-        except Exception as exc:  # noqa: BLE001 - any post-processing failure makes the run incomplete
-            raise _fail(run_dir, manifest, f"post-processing failed: {exc}") from exc
-    products = plan["outputs"] + plan.get("derived", [])
-    absent = [o for o in products if not (run_dir / o).exists() or (run_dir / o).stat().st_size == 0]
+    absent = [o for o in plan.outputs if not (run_dir / o).exists() or (run_dir / o).stat().st_size == 0]
     if absent:
-        raise _fail(run_dir, manifest, f"outputs missing or empty after the run: {', '.join(absent)}")
-
-    record = {
-        "scene": manifest["scene"],
-        "point": manifest["point"],
-        "config_hash": manifest["config"]["hash"],
-        "granuflow": __version__,
-        "liggghts": state.version,
-        "np": np,
-        "launcher": launcher,
-        "started": started,
-        "finished": now(),
-        "wall_seconds": round(time.monotonic() - t0, 3),
-        "resumed_from_step": first,
-        "steps": int(state.last.get("Step", 0)) if state.last else None,
-        "markers": state.markers,
-        "warnings": sorted(set(state.warnings)),
-        "outputs": {o: sha256(run_dir / o) for o in products},
-    }
-    tmp = run_dir / (COMPLETE + ".tmp")
-    tmp.write_text(json.dumps(record, indent=2) + "\n")
-    os.replace(tmp, run_dir / COMPLETE)
+        raise _fail(run_dir, manifest, f"LIGGGHTS finished but did not write {', '.join(absent)}", state.last_line)
+    end = state.markers.get("end", {})
+    record = Completion(
+        scene=manifest.scene, point=manifest.point, config_hash=manifest.config.hash, granuflow=__version__,
+        liggghts=state.version, np=np, launcher=launcher, started=started, finished=now(),
+        wall_seconds=round(time.monotonic() - t0, 3), resumed_from_step=first,
+        steps=int(state.last.get("Step", 0)) if state.last else None,
+        end_reason=end.get("reason"),
+        end_time=float(end["t"]) if "t" in end else int(end["step"]) * plan.timestep if "step" in end else None,
+        markers=state.markers, warnings=sorted(set(state.warnings)),
+        outputs={o: sha256(run_dir / o) for o in plan.outputs})
+    write_completion(run_dir, record)
     return record
 
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from granuflow.errors import DeckError
+from granuflow.state import Box, ParticleState
 
 _HEADER_KEYS = {"atoms": "n_atoms", "atom types": "n_types"}
 _SECTIONS = ("Atoms", "Velocities")
@@ -50,6 +51,12 @@ class GranularData:
     @property
     def mass(self) -> np.ndarray:
         return self.density * np.pi / 6.0 * self.diameter**3
+
+    def state(self, liquid: np.ndarray, periodic=(False, False, True)) -> ParticleState:
+        """The particles as a ParticleState (the analyses' input), with per-atom liquid."""
+        return ParticleState(id=self.ids, type=self.types, radius=self.radius, mass=self.mass, x=self.x, v=self.v,
+                             omega=self.omega, liquid=np.asarray(liquid, float),
+                             box=Box(self.box[:, 0], self.box[:, 1], periodic))
 
 
 

@@ -9,6 +9,9 @@ LIGGGHTS's neighbour cutoff ``maxSeparationDistanceRatio``.
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass, fields
+
 import numpy as np
 
 from granuflow.physics.contact import particle_volume
@@ -35,7 +38,7 @@ def effective_contact_angle(theta_i, theta_j):
     return 0.5 * np.asarray(theta_i, float) * np.asarray(theta_j, float)
 
 
-def rupture_distance(ri, rj, vb, theta=0.0, max_sep_ratio=1.1):
+def rupture_distance(ri, rj, vb, theta, max_sep_ratio):
     """Largest surface gap at which a bridge exists [m].
 
     Lian et al.: (1 + theta/2) Vb^(1/3); LIGGGHTS only sees pairs closer than
@@ -47,7 +50,7 @@ def rupture_distance(ri, rj, vb, theta=0.0, max_sep_ratio=1.1):
     return np.minimum(lian, cutoff)
 
 
-def bridge_active(gap, ri, rj, vb, theta=0.0, max_sep_ratio=1.1):
+def bridge_active(gap, ri, rj, vb, theta, max_sep_ratio):
     """True where LIGGGHTS applies a bridge force (touching pairs included)."""
     gap = np.asarray(gap, float)
     return (gap < rupture_distance(ri, rj, vb, theta, max_sep_ratio)) & (np.asarray(vb) >= MIN_BRIDGE_VOLUME)
@@ -131,8 +134,7 @@ def relative_tangential_velocity(delta, vi, vj, ri, rj, omega_i, omega_j):
 
 
 def bridge_forces(delta, ri, rj, li, lj, vi, vj, omega_i, omega_j, *,
-                  surface_tension, viscosity, theta=0.0, min_sep_ratio=0.02,
-                  max_sep_ratio=1.1, volume_fraction=DEFAULT_BRIDGE_VOLUME_FRACTION):
+                  surface_tension, viscosity, theta, min_sep_ratio, max_sep_ratio, volume_fraction):
     """Liquid-bridge force of each pair, as LIGGGHTS applies it to particle i.
 
     Returns a dict of arrays: gap, active, f_cap (signed normal), f_visc_n (signed
@@ -163,8 +165,8 @@ def _norm2(x, y, z):
     return out
 
 
-def bridge_forces_columns(delta, ri, rj, vb, vr, w, *, surface_tension, viscosity, theta=0.0,
-                          min_sep_ratio=0.02, max_sep_ratio=1.1, vectors=False, active_only=False):
+def bridge_forces_columns(delta, ri, rj, vb, vr, w, *, surface_tension, viscosity, theta,
+                          min_sep_ratio, max_sep_ratio, vectors=False, active_only=False):
     """bridge_forces on components: delta = xi - xj, vr = vi - vj and w = ri omega_i + rj omega_j
     as sequences of 3 arrays (x, y, z), vb = bridge_volume. Every pair is evaluated (values of
     inactive pairs are meaningless); ``active_only`` returns only the active rows (``active``
@@ -222,3 +224,58 @@ def _norm_dot(ax, ay, az, bx, by, bz):
     return out
 
 
+
+
+# ---------------------------------------------------------------- the model's parameters
+#: The study's liquid (Table 3): water-like binder on glass. The other parameters' defaults
+#: are the config schema's (its `liquid` section), read there and nowhere else.
+STUDY_LIQUID = {"surface_tension": 0.073, "viscosity": 1.0e-3, "contact_angle": 0.0}
+
+
+@dataclass(frozen=True)
+class BridgeModel:
+    """Parameters of LIGGGHTS's ``cohesion washino/capillary/viscous``, named, unit-ed and bounded
+    exactly as the config's ``liquid`` section (validated against that schema section).
+
+    surface_tension [N/m], viscosity [Pa s], contact_angle [degrees], min_separation_ratio
+    (lubrication cap gap/rEff), max_separation_ratio (LIGGGHTS neighbour cutoff as a multiple
+    of ri + rj), bridge_volume_fraction (share of the pair's liquid in a bridge).
+    """
+
+    surface_tension: float
+    viscosity: float
+    contact_angle: float
+    min_separation_ratio: float
+    max_separation_ratio: float
+    bridge_volume_fraction: float
+
+    def __post_init__(self):
+        from granuflow.config import check_section  # the schema owns the bounds
+
+        check_section("liquid", self.as_dict(), source="bridge model")
+
+    @classmethod
+    def from_config(cls, liquid: dict) -> "BridgeModel":
+        """From a validated config's ``liquid`` section (or a manifest's record of it)."""
+        return cls(**{f.name: float(liquid[f.name]) for f in fields(cls)})
+
+    @classmethod
+    def study(cls, **overrides) -> "BridgeModel":
+        """The study's model: Table 3's liquid, the schema's defaults for the rest."""
+        from granuflow.config import section_defaults
+
+        return cls.from_config({**section_defaults("liquid"), **STUDY_LIQUID, **overrides})
+
+    @property
+    def theta(self) -> float:
+        """The contact angle LIGGGHTS 3.8.0 uses for a pair of equal angles (radians)."""
+        t = math.radians(self.contact_angle)
+        return float(effective_contact_angle(t, t))
+
+    def force_parameters(self) -> dict:
+        """Keyword arguments of bridge_forces / bridge_forces_columns."""
+        return {"surface_tension": self.surface_tension, "viscosity": self.viscosity, "theta": self.theta,
+                "min_sep_ratio": self.min_separation_ratio, "max_sep_ratio": self.max_separation_ratio}
+
+    def as_dict(self) -> dict:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

@@ -1,4 +1,9 @@
-"""The method comparison across a sweep: every gsd.csv of a results tree, summarised and plotted.
+"""The method comparison across a sweep: the GSDs Snakemake lists (or every gsd.csv below a
+directory), summarised and plotted.
+
+Each GSD is identified by its own record (gsd.json beside gsd.csv: method, param, frame, sweep
+point, d_f, sieve series), never by its path. Every curve is compared with sieving on the
+apertures that point's sieve run had (its manifest's series, skipped sieves included).
 
 Figures follow the study: per sweep point all methods together; per method the effect of
 fill level (each L) and of liquid content (each f); and, for the network methods, the
@@ -7,7 +12,7 @@ granulated state against the wetted, unrotated control.
 
 from __future__ import annotations
 
-import re
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -15,79 +20,89 @@ import numpy as np
 
 from granuflow.analysis.gsd import GSD, distances, read_gsd_csv
 from granuflow.errors import GranuflowError
-from granuflow.io.tables import read_csv, write_csv
+from granuflow.io.tables import write_csv
 from granuflow.report.figures import plot_gsd
 
-_NETWORK = re.compile(r"granules/(?P<frame>start|final)/(?P<method>component|leiden)_(?P<param>[^/]+)/"
-                      r"f(?P<fill>[0-9.]+)_L(?P<liquid>[0-9.]+)/gsd\.csv$")
-_SIEVE = re.compile(r"sieve/f(?P<fill>[0-9.]+)_L(?P<liquid>[0-9.]+)/gsd\.csv$")
-_SYMBOL = {"component": "zeta", "leiden": "gamma"}
+RECORD_KEYS = ("method", "param", "frame", "point", "fine_diameter_mm", "sieve_series_mm")
 
 
 @dataclass(frozen=True)
 class Curve:
     method: str
-    param: str
+    param: str  # as gsd.csv writes it: zeta=0.6, gamma=1, or the shaking mode
     frame: str
     fill: float
     liquid: float
     gsd: GSD
     fine_diameter_mm: float
-    binned: GSD | None = None  # on the sieve series (gsd_sieve.csv), to compare like with like
+    sieve_series_mm: tuple[float, ...]
     spanning: float = float("nan")  # mass fraction in granules that wrap the periodic slab (lower-bound sizes)
+    path: str = ""
 
     @property
-    def on_sieves(self) -> GSD:
-        return self.binned if self.binned is not None else self.gsd
+    def value(self) -> str:
+        """The parameter's value alone (0.6 for zeta=0.6); empty for sieving."""
+        return self.param.split("=", 1)[-1] if self.method != "sieve" else ""
 
     @property
     def label(self) -> str:
-        knob = f" {_SYMBOL[self.method]}={self.param}" if self.method in _SYMBOL else ""
-        return f"{self.method}{knob}"
+        return f"{self.method} {self.param}" if self.method != "sieve" else "sieve"
 
 
-def _spanning(granules_csv: Path) -> float:
-    if not granules_csv.exists():
-        return float("nan")
-    t = read_csv(granules_csv)
-    if "spans_period" not in t or not len(t["mass"]):
-        return float("nan")
-    return float(np.sum(t["mass"][t["spans_period"] > 0]) / np.sum(t["mass"]))
+def read_curve(gsd_csv: str | Path) -> Curve:
+    """A gsd.csv and its record; GranuflowError naming the file if the record is missing or incomplete."""
+    gsd_csv = Path(gsd_csv)
+    rec_path = gsd_csv.with_suffix(".json")
+    try:
+        rec = json.loads(rec_path.read_text())
+    except FileNotFoundError:
+        raise GranuflowError(f"{gsd_csv}: no record {rec_path.name} beside it; re-run the step that wrote it "
+                             "(granuflow granules / sieve)") from None
+    except json.JSONDecodeError as exc:
+        raise GranuflowError(f"{rec_path}: not valid JSON ({exc.msg})") from None
+    missing = [k for k in RECORD_KEYS if rec.get(k) is None]
+    if missing:
+        raise GranuflowError(f"{rec_path}: the record has no {', '.join(missing)}; only GSDs of granuflow runs "
+                             "can be compared across a sweep")
+    _, gsd, _ = read_gsd_csv(gsd_csv, rec["method"], rec["param"])
+    point = rec["point"]
+    return Curve(rec["method"], rec["param"], rec["frame"], float(point["fill"]), float(point["liquid"]), gsd,
+                 float(rec["fine_diameter_mm"]), tuple(rec["sieve_series_mm"]),
+                 float(rec.get("spanning_mass_fraction", float("nan"))), str(gsd_csv))
 
 
-def collect(results: Path) -> list[Curve]:
-    """Every network and sieve GSD below `results` (the layout the Snakefile writes)."""
-    curves = []
-    for path in sorted(Path(results).rglob("gsd.csv")):
-        rel = path.relative_to(results).as_posix()
-        m = _NETWORK.search(rel)
-        if m:
-            _, gsd, d_f = read_gsd_csv(path)
-            binned_path = path.with_name("gsd_sieve.csv")
-            binned = read_gsd_csv(binned_path)[1] if binned_path.exists() else None
-            curves.append(Curve(m["method"], m["param"], m["frame"], float(m["fill"]), float(m["liquid"]), gsd, d_f,
-                                binned, _spanning(path.with_name("granules.csv"))))
-            continue
-        m = _SIEVE.search(rel)
-        if m:
-            _, gsd, d_f = read_gsd_csv(path)
-            curves.append(Curve("sieve", "", "final", float(m["fill"]), float(m["liquid"]), gsd, d_f))
-    if not curves:
-        raise GranuflowError(f"no gsd.csv under {results}; run the sweep first (`snakemake`)")
+def collect(inputs) -> list[Curve]:
+    """The curves of the given gsd.csv files; a directory stands for every gsd.csv below it."""
+    files = []
+    for item in map(Path, inputs):
+        files += sorted(item.rglob("gsd.csv")) if item.is_dir() else [item]
+    if not files:
+        raise GranuflowError(f"no gsd.csv in {', '.join(map(str, inputs))}; run the sweep first (`snakemake`)")
+    curves = [read_curve(f) for f in files]
+    seen: dict = {}
+    for c in curves:
+        key = (c.method, c.param, c.frame, c.fill, c.liquid)
+        if key in seen:
+            raise GranuflowError(f"{c.path} and {seen[key]} are the same result ({c.label}, {c.frame}, "
+                                 f"f = {c.fill:g}, L = {c.liquid:g}); pass one of them")
+        seen[key] = c.path
     return curves
 
 
 def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
     """One row per curve: quantiles, KS / W1(log size) against the sieve at the same point
-    (network GSDs binned on the sieve series first), and the mass fraction whose size is only a
+    (network GSDs binned first on the apertures that point's sieve run had), and the mass fraction whose size is only a
     lower bound because its granule wraps the periodic slab."""
-    sieve = {(c.fill, c.liquid): c.gsd for c in curves if c.method == "sieve"}
+    sieve = {(c.fill, c.liquid): c for c in curves if c.method == "sieve"}
     rows = []
     for c in curves:
         ref = sieve.get((c.fill, c.liquid))
-        d = distances(c.on_sieves, ref) if ref is not None and c.method != "sieve" else {"ks": np.nan, "w1_log": np.nan}
+        if ref is not None and c.method != "sieve":  # binned on the apertures that point's sieve run had
+            d = distances(c.gsd.on_sieves(ref.sieve_series_mm), ref.gsd, ref.sieve_series_mm)
+        else:
+            d = {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
-        rows.append((c.method, c.param, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
+        rows.append((c.method, c.value, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
                      d["ks"], d["w1_log"], c.spanning))
     names = ["method", "param", "frame", "fill", "liquid", "d10_mm", "d50_mm", "d90_mm", "ks_vs_sieve",
              "w1_log_vs_sieve", "spanning_mass_fraction"]
@@ -100,35 +115,41 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
     made = []
     final = [c for c in curves if c.frame == "final"]
     d_f = curves[0].fine_diameter_mm
-    points = sorted({(c.fill, c.liquid) for c in final})
-    for f, q in points:
+    series = {(c.fill, c.liquid): c.sieve_series_mm for c in curves if c.method == "sieve"}
+    ticks = series.get((curves[0].fill, curves[0].liquid), curves[0].sieve_series_mm)
+
+    def plot(pairs, name, title, point=None):
+        made.append(plot_gsd(pairs, out / name, d_f, title, series.get(point, ticks)))
+
+    for f, q in sorted({(c.fill, c.liquid) for c in final}):
         here = [c for c in final if (c.fill, c.liquid) == (f, q)]
-        made.append(plot_gsd([(c.label, c.gsd) for c in here], out / f"methods_f{f:g}_L{q:g}.png", d_f,
-                             f"all methods, f = {f:g}, L = {q:g}"))
-    for key in sorted({(c.method, c.param) for c in final}):
-        mine = [c for c in final if (c.method, c.param) == key]
+        plot([(c.label, c.gsd) for c in here], f"methods_f{f:g}_L{q:g}.png", f"all methods, f = {f:g}, L = {q:g}",
+             (f, q))
+    for key in sorted({(c.method, c.value) for c in final}):
+        mine = [c for c in final if (c.method, c.value) == key]
         name = f"{key[0]}{'_' + key[1] if key[1] else ''}"
         for q in sorted({c.liquid for c in mine}):
             sel = sorted((c for c in mine if c.liquid == q), key=lambda c: c.fill)
             if len(sel) > 1:
-                made.append(plot_gsd([(f"f = {c.fill:g}", c.gsd) for c in sel], out / f"{name}_fill_L{q:g}.png",
-                                     d_f, f"{sel[0].label}: effect of fill level, L = {q:g}"))
+                plot([(f"f = {c.fill:g}", c.gsd) for c in sel], f"{name}_fill_L{q:g}.png",
+                     f"{sel[0].label}: effect of fill level, L = {q:g}")
         for f in sorted({c.fill for c in mine}):
             sel = sorted((c for c in mine if c.fill == f), key=lambda c: c.liquid)
             if len(sel) > 1:
-                made.append(plot_gsd([(f"L = {c.liquid:g}", c.gsd) for c in sel], out / f"{name}_liquid_f{f:g}.png",
-                                     d_f, f"{sel[0].label}: effect of liquid content, f = {f:g}"))
+                plot([(f"L = {c.liquid:g}", c.gsd) for c in sel], f"{name}_liquid_f{f:g}.png",
+                     f"{sel[0].label}: effect of liquid content, f = {f:g}")
     starts = {(c.method, c.param, c.fill, c.liquid): c for c in curves if c.frame == "start"}
     for c in final:
         s = starts.get((c.method, c.param, c.fill, c.liquid))
         if s is not None:
-            made.append(plot_gsd([("granulated", c.gsd), ("wetted, not rotated", s.gsd)],
-                                 out / f"control_{c.method}_{c.param}_f{c.fill:g}_L{c.liquid:g}.png", d_f,
-                                 f"{c.label}: granulation vs control, f = {c.fill:g}, L = {c.liquid:g}"))
+            plot([("granulated", c.gsd), ("wetted, not rotated", s.gsd)],
+                 f"control_{c.method}_{c.value}_f{c.fill:g}_L{c.liquid:g}.png",
+                 f"{c.label}: granulation vs control, f = {c.fill:g}, L = {c.liquid:g}", (c.fill, c.liquid))
     return made
 
 
-def report(results: Path, out: Path) -> tuple[Path, list[Path]]:
-    curves = collect(results)
+def report(inputs, out: Path) -> tuple[Path, list[Path]]:
+    """summary.csv and the figures in ``out`` from the given gsd.csv files (or directories)."""
+    curves = collect(inputs)
     table = write_csv(Path(out) / "summary.csv", summary(curves))
     return table, figures(curves, out)

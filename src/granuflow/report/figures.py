@@ -6,13 +6,14 @@ from pathlib import Path
 
 import numpy as np
 
-from granuflow.analysis.gsd import GSD, SIEVE_SERIES_MM
+from granuflow.analysis.gsd import GSD
 from granuflow.state import ParticleState
 
 
-def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "") -> Path:
+def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "",
+             sieve_series_mm=None) -> Path:
     """Cumulative mass fraction vs scaled size s/d_f, one line with markers per curve, as in the
-    study's figures; the sieve apertures are marked on a top axis in mm."""
+    study's figures; the sieve apertures (the run's series, if given) are marked on a top axis in mm."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -29,10 +30,12 @@ def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: 
     ax.set_ylim(0, 1.02)
     ax.set_xlim(left=0)
     ax.grid(alpha=0.3)
-    top = ax.secondary_xaxis("top", functions=(lambda s: s * fine_diameter_mm, lambda mm: mm / fine_diameter_mm))
-    top.set_xticks([s for s in SIEVE_SERIES_MM if s > 0])
-    top.set_xlabel("sieve aperture [mm]", fontsize=8)
-    top.tick_params(labelsize=7)
+    if sieve_series_mm:
+        top = ax.secondary_xaxis("top", functions=(lambda s: s * fine_diameter_mm, lambda mm: mm / fine_diameter_mm))
+        top.set_xticks([s for s in sieve_series_mm if s > 0])
+        top.set_xticklabels([f"{s:g}" for s in sieve_series_mm if s > 0])
+        top.set_xlabel("sieve aperture [mm]", fontsize=8)
+        top.tick_params(labelsize=7)
     if title:
         ax.set_title(title, fontsize=9)
     ax.legend(fontsize=8, frameon=False, loc="lower right")

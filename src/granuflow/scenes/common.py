@@ -7,6 +7,7 @@ import math
 
 from granuflow import physics
 from granuflow.config import Study
+from granuflow.physics.bridge import BridgeModel
 from granuflow.geometry.drum import drum_wall
 
 #: LIGGGHTS atom types. Type 1 must exist and types start at 1.
@@ -46,17 +47,17 @@ def materials(study: Study, ntypes: int = 3) -> dict:
     }
 
 
-def liquid_model(study: Study, ntypes: int = 3) -> dict:
-    q = study["liquid"]
+def liquid_model(model: BridgeModel, ntypes: int = 3) -> dict:
+    """The deck's bridge-model globals, rendered from the model the manifest records."""
     return {
-        "surface_tension": fmt(q["surface_tension"]),
-        "viscosity": fmt(q["viscosity"]),
-        "contact_angle": " ".join([fmt(q["contact_angle"])] * ntypes),  # degrees in LIGGGHTS
-        "min_sep": fmt(q["min_separation_ratio"]),
-        "max_sep": fmt(q["max_separation_ratio"]),
-        "lb_volume_fraction": fmt(q["bridge_volume_fraction"]),
-        # The default 0.05 is built in; only a different value needs modifyLbVolume.
-        "modify_lb_volume": abs(q["bridge_volume_fraction"] - 0.05) > 1e-12,
+        "surface_tension": fmt(model.surface_tension),
+        "viscosity": fmt(model.viscosity),
+        "contact_angle": " ".join([fmt(model.contact_angle)] * ntypes),  # degrees in LIGGGHTS
+        "min_sep": fmt(model.min_separation_ratio),
+        "max_sep": fmt(model.max_separation_ratio),
+        "lb_volume_fraction": fmt(model.bridge_volume_fraction),
+        # LIGGGHTS's default is built in; only a different value needs modifyLbVolume.
+        "modify_lb_volume": model.bridge_volume_fraction != physics.DEFAULT_BRIDGE_VOLUME_FRACTION,
     }
 
 
@@ -93,8 +94,8 @@ def species(study: Study) -> dict:
     }
 
 
-def speed_limit(study: Study) -> float:
+def speed_limit(study: Study, rotating: bool = True) -> float:
     """Particle speed that signals an unstable run: far above the wall speed or a free fall across the drum."""
-    wall = study.omega * study.radius
+    wall = study.omega * study.radius if rotating else 0.0
     fall = math.sqrt(2 * physics.GRAVITY * study["drum"]["diameter"])
     return 20.0 * max(wall, fall)

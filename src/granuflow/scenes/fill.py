@@ -10,11 +10,17 @@ import math
 from granuflow import physics
 from granuflow.config import Study
 from granuflow.scenes import common
+from granuflow.scenes.base import Plan, Scene
 
 TEMPLATE = "fill.in.j2"
+#: Dry: the rotation, the liquid and the sieves do not change a fill (drum.rpm re-runs no fill).
+READS = ("seed", "drum.diameter", "drum.thickness", "drum.chord_tolerance", "particles", "material",
+         "simulation.timestep", "simulation.max_rayleigh_fraction", "simulation.max_hertz_fraction", "simulation.skin",
+         "simulation.thermo_interval", "simulation.restart_interval", "simulation.insertion_packing",
+         "simulation.settle_time", "simulation.settle_speed")
 
 
-def prepare(study: Study, point, source, deck) -> dict:
+def prepare(study: Study, point, source, deck) -> Plan:
     counts = study.counts(point.fill)
     sim = study["simulation"]
     chunk = sim["thermo_interval"]
@@ -33,15 +39,14 @@ def prepare(study: Study, point, source, deck) -> dict:
         "seed_templates": [common.engine_seed(study["seed"], f"template:{i}") for i in range(4)],
         "settle_chunk": chunk, "max_steps": max_steps, "min_steps": min_steps, "settle_speed": common.fmt(sim["settle_speed"]),
     }
-    return {
-        "template": TEMPLATE,
-        "context": context,
-        "max_steps": max_steps,
-        "resumable": True,
-        "outputs": ["post/final.data", "post/final.atoms"],
-        "vmax_limit": common.speed_limit(study),
-        "expect": {"fines": counts.fines, "seeds": counts.seeds},
-        "info": {"fines": counts.fines, "seeds": counts.seeds,
-                 "insertion_top_y": top,
-                 "settle": f"stops when rms speed < {sim['settle_speed']} m/s or after {sim['settle_time']} s"},
-    }
+    return Plan(
+        template=TEMPLATE, context=context, max_steps=max_steps, resumable=True,
+        outputs=("post/final.data", "post/final.atoms"),
+        frames={"final": {"atoms": "post/final.atoms", "pairs": None}},
+        vmax_limit=common.speed_limit(study, rotating=False),
+        expect={"fines": counts.fines, "seeds": counts.seeds},
+        info={"fines": counts.fines, "seeds": counts.seeds, "insertion_top_y": top,
+              "settle": f"stops when rms speed < {sim['settle_speed']} m/s or after {sim['settle_time']} s"})
+
+
+SCENE = Scene("fill", READS, prepare, description="dry bed inserted and settled in the drum")

@@ -1,11 +1,8 @@
-"""Render a scene of a study into a self-contained deck directory."""
+"""Render a scene of a study into a self-contained run directory (deck + manifest)."""
 
 from __future__ import annotations
 
-import importlib
-import json
 import platform
-from dataclasses import dataclass
 from pathlib import Path
 
 import jinja2
@@ -14,27 +11,9 @@ from granuflow import __version__
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.resources import template_dir
-from granuflow.scenes.deck import COMPLETE, DECK_FORMAT, DeckWriter, now, read_manifest, sha256
-
-#: scene name -> module under granuflow.scenes providing prepare() (and optionally finalize()).
-SCENES = {"fill": "fill", "granulate": "granulate", "sieve": "sieve"}
-
-
-@dataclass(frozen=True)
-class Point:
-    """One sweep point. `liquid` is None for scenes that don't need it (fill)."""
-
-    fill: float
-    liquid: float | None = None
-
-    def as_dict(self) -> dict:
-        return {"fill": self.fill, "liquid": self.liquid}
-
-
-def scene_module(name: str):
-    if name not in SCENES:
-        raise DeckError(f"scene '{name}' unknown; available scenes: {', '.join(SCENES)}")
-    return importlib.import_module(f"{__package__}.{SCENES[name]}")
+from granuflow.rundir import FORMAT, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, sha256
+from granuflow.scenes import common, registry
+from granuflow.scenes.deck import DeckWriter
 
 
 def environment() -> jinja2.Environment:
@@ -47,68 +26,56 @@ def environment() -> jinja2.Environment:
     )
 
 
-def completed_source(source: Path | None, scene: str, expect: str) -> dict:
-    """Manifest of the completed run that `scene` starts from; DeckError if it is not usable."""
-    if source is None:
-        raise DeckError(f"scene '{scene}' starts from a '{expect}' run: pass --from DIR")
-    manifest = read_manifest(source)
-    if manifest["scene"] != expect:
-        raise DeckError(f"--from {source} is a '{manifest['scene']}' run; scene '{scene}' needs a '{expect}' run")
-    if not (Path(source) / COMPLETE).exists():
-        raise DeckError(f"--from {source} has not completed (no {COMPLETE}); run it first with `granuflow run {source}`")
-    return manifest
-
-
-def render(study: Study, scene: str, point: Point, out: Path, source: Path | None = None) -> Path:
+def render(study: Study, scene: str, point: Point, out: Path, source: Path | None = None,
+           force: bool = False) -> Path:
     """Write the deck for `scene` at `point` into `out` (replaced atomically)."""
-    module = scene_module(scene)
+    spec = registry.get(scene)
     study.check_point(point.fill, point.liquid)
-    if getattr(module, "NEEDS_LIQUID", False) and point.liquid is None:
+    if spec.needs_liquid and point.liquid is None:
         raise DeckError(f"scene '{scene}' needs --liquid (liquid content on the seeds, e.g. 0.12)")
+    if not spec.needs_liquid:
+        point = Point(point.fill)
+    src = spec.source(Path(source) if source else None)
     deck = DeckWriter(Path(out))
     try:
-        plan = module.prepare(study, point, Path(source) if source else None, deck)
-        env = environment()
-        template = env.get_template(plan["template"])
-        context = {**plan["context"], "scene": scene, "point": point.as_dict(),
-                   "provenance": f"granuflow {__version__}, config {study.hash}"}
-        deck.add_text("in.liggghts", template.render(**context, resume=False))
-        if plan.get("resumable", False):
-            deck.add_text("in.resume.liggghts", template.render(**context, resume=True))
-        manifest = {
-            "granuflow": __version__,
-            "deck_format": DECK_FORMAT,
-            "scene": scene,
-            "point": point.as_dict(),
-            "created": now(),
-            "python": platform.python_version(),
-            "config": {"path": str(study.path) if study.path else None, "hash": study.hash, "values": study.cfg},
-            "template": {"name": plan["template"], "sha256": sha256(Path(template.filename))},
-            "source": _source_info(source),
-            "run": {
-                "max_steps": plan["max_steps"],
-                "timestep": study["simulation"]["timestep"],
-                "thermo_interval": plan["context"]["thermo_interval"],
-                "resumable": plan.get("resumable", False),
-                "outputs": plan["outputs"],
-                "derived": plan.get("derived", []),
-                "resume_keeps": plan.get("resume_keeps", []),
-                "vmax_limit": plan.get("vmax_limit"),
-                "np": study["engine"]["np"],
-                "launcher": study["engine"]["launcher"],
-            },
-            "expect": plan.get("expect", {}),
-            "info": plan.get("info", {}),
-        }
-        return deck.commit(manifest)
+        plan = spec.prepare(study.restrict(spec.reads), point, src, deck)
+        return write_run(study, scene, point, plan, deck, src, force)
     except BaseException:
         deck.discard()
         raise
 
 
-def _source_info(source: Path | None) -> dict | None:
-    if source is None:
-        return None
-    done = json.loads((Path(source) / COMPLETE).read_text())
-    return {"dir": str(Path(source).resolve()), "scene": done.get("scene"), "completed": done.get("finished"),
-            "config_hash": done.get("config_hash")}
+def write_run(study: Study, scene: str, point: Point, plan, deck: DeckWriter, src=None, force: bool = False) -> Path:
+    """The deck of a prepared plan (templates rendered) and its manifest, committed into place."""
+    spec = registry.get(scene)
+    part = study.restrict(spec.reads)
+    template = environment().get_template(plan.template)
+    context = {**plan.context, "scene": scene, "point": {"fill": point.fill, "liquid": point.liquid},
+               "provenance": f"granuflow {__version__}, config {part.hash}"}
+    deck.add_text("in.liggghts", template.render(**context, resume=False))
+    if plan.resumable:
+        deck.add_text("in.resume.liggghts", template.render(**context, resume=True))
+    engine = study["engine"]
+    manifest = Manifest(
+        format=FORMAT, scene=scene, point=point,
+        config=ConfigSlice(keys=spec.reads, values=part.cfg, hash=part.hash,
+                           path=str(study.path) if study.path else None),
+        template={"name": plan.template, "sha256": sha256(Path(template.filename))},
+        source=_source_info(src.dir) if src else None,
+        bridge_model=study.bridge_model if spec.wet else None,
+        sieve_series_mm=study.sieve_series_mm() if spec.wet else (),
+        fine_type=common.FINES, seed_type=common.SEEDS,
+        fine_diameter=study["particles"]["fines"]["diameter"],
+        run=RunPlan(max_steps=plan.max_steps, timestep=study["simulation"]["timestep"],
+                    thermo_interval=plan.context["thermo_interval"], resumable=plan.resumable,
+                    outputs=tuple(plan.outputs), resume_keeps=tuple(plan.resume_keeps), frames=plan.frames,
+                    vmax_limit=plan.vmax_limit, expect=plan.expect, np=engine["np"], launcher=engine["launcher"]),
+        info=plan.info, files={}, created=now(), granuflow=__version__, python=platform.python_version())
+    return deck.commit(manifest, force=force)
+
+
+def _source_info(source: Path) -> dict:
+    done = read_completion(source)
+    return {"dir": str(Path(source).resolve()), "scene": done.scene, "completed": done.finished,
+            "config_hash": done.config_hash}
+

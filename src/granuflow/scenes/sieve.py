@@ -1,6 +1,6 @@
 """Scene `sieve`: the granulated state placed on a mesh-sieve stack and shaken (study section "Sieving").
 
-`prepare` reads the granulate run's `post/final.data` + `post/final.liquid`;
+`prepare` reads the granulate run's `post/final.data` and the liquid of `post/final.atoms`;
 `plan` does the work from in-memory arrays, so tests can sieve hand-made states.
 See docs/sieving.md for the choices (axis mapping, tiling, levels, shaking modes).
 """
@@ -8,7 +8,6 @@ See docs/sieving.md for the choices (axis mapping, tiling, levels, shaking modes
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 
@@ -17,11 +16,16 @@ from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.geometry import placement
 from granuflow.geometry import sieve as geom
-from granuflow.io.datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
+from granuflow.analysis.pipeline import largest_cluster_size
+from granuflow.io.datafile import GranularData, read_data, write_atomfile, write_data
+from granuflow.io.dump import read_state
 from granuflow.scenes import common
+from granuflow.scenes.base import Plan, Scene
 
 TEMPLATE = "sieve.in.j2"
-NEEDS_LIQUID = True
+READS = ("seed", "drum.thickness", "particles", "material", "liquid", "simulation.timestep",
+         "simulation.max_rayleigh_fraction", "simulation.max_hertz_fraction", "simulation.skin",
+         "simulation.thermo_interval", "simulation.restart_interval", "sieve")
 G = physics.GRAVITY
 
 
@@ -55,10 +59,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         raise DeckError("the source state has atoms of the wall type 3; it must hold particles only (types 1, 2)")
     if not np.any(data.types == common.FINES):
         raise DeckError("the source state has no atom of type 1; LIGGGHTS's granular models need type 1 to exist")
-    q = study["liquid"]
-    bound = placement.cluster_passing_bound(
-        data, liquid, period=period, theta=q["contact_angle"], max_sep_ratio=q["max_separation_ratio"],
-        bridge_fraction=q["bridge_volume_fraction"])
+    bound = largest_cluster_size(data.state(liquid), study.bridge_model)
     kept, skipped = choose_apertures(cfg, bound)
     shake = shaking(cfg)
     d_max = float(data.diameter.max())
@@ -93,11 +94,11 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         lower = zlo if p.aperture == 0 else p.z - margin
         levels.append({"id": f"lvl_{p.name}", "aperture": p.aperture, "zlo": common.fmt(lower),
                        "zhi": common.fmt(upper), "z_plate": p.z})
-    state = write_data(deck.path("inputs/state.data"), placed.data)
-    deck.files["inputs/state.data"] = _hash(state)
-    liq = write_atomfile(deck.path("inputs/state.liquid"), placed.data.ids, placed.liquid,
-                         "surfaceLiquidContent (volume fraction) per atom id")
-    deck.files["inputs/state.liquid"] = _hash(liq)
+    write_data(deck.path("inputs/state.data"), placed.data)
+    write_atomfile(deck.path("inputs/state.liquid"), placed.data.ids, placed.liquid,
+                   "surfaceLiquidContent (volume fraction) per atom id")
+    deck.added("inputs/state.data")
+    deck.added("inputs/state.liquid")
 
     sim = study["simulation"]
     dt = sim["timestep"]
@@ -105,7 +106,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
     max_steps = chunk * max(1, math.ceil(cfg["time_limit"] / (chunk * dt)))
     total_mass = float(placed.data.mass.sum())
     context = {
-        **common.simulation(study), **common.materials(study), **common.liquid_model(study),
+        **common.simulation(study), **common.materials(study), **common.liquid_model(study.bridge_model),
         "shaking": cfg["shaking"], "froude": common.fmt(shake["froude"]),
         "amplitude": common.fmt(shake["amplitude"]), "omega": common.fmt(shake["omega"]),
         "period": common.fmt(shake["period"]), "accel": common.fmt(shake["accel"]), "v0": shake["v0"],
@@ -134,37 +135,21 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
                    f"{cfg['min_time']} s; else time limit {cfg['time_limit']} s"),
         "not_written": "no pair dumps; meshes static in inertial_force mode",
     }
-    return {
-        "template": TEMPLATE, "context": context, "max_steps": max_steps, "resumable": False,
-        "outputs": ["post/final.atoms", "post/levels.txt"],
-        "derived": ["post/gsd.csv", "post/levels.csv", "post/gsd.png"],
-        "vmax_limit": 50.0 * max(shake["v0"], math.sqrt(2 * G * (lid_z - zlo))),
-        "expect": {"particles": placed.data.n}, "info": info,
-    }
+    return Plan(
+        template=TEMPLATE, context=context, max_steps=max_steps, resumable=False,
+        outputs=("post/final.atoms", "post/levels.txt"),
+        frames={"final": {"atoms": "post/final.atoms", "pairs": None}},
+        vmax_limit=50.0 * max(shake["v0"], math.sqrt(2 * G * (lid_z - zlo))), info=info)
 
 
-def _hash(path: Path) -> str:
-    from granuflow.scenes.deck import sha256
-    return sha256(path)
-
-
-def prepare(study: Study, point, source, deck) -> dict:
-    from granuflow.scenes.render import completed_source
-    completed_source(source, "sieve", "granulate")
-    data = read_data(Path(source) / "post/final.data")
-    ids, liquid = read_atomfile(Path(source) / "post/final.liquid")
-    if not np.array_equal(ids, data.ids):
-        raise DeckError(f"{source}/post/final.liquid does not list the same atom ids as post/final.data; "
+def prepare(study: Study, point, source, deck) -> Plan:
+    data = read_data(source.dir / "post/final.data")
+    final = read_state(source.dir / "post/final.atoms")
+    if not np.array_equal(final.id, data.ids):
+        raise DeckError(f"{source.dir}/post/final.atoms does not list the same atom ids as post/final.data; "
                         "re-run the granulate scene")
-    return plan(study, data, liquid, deck, period=study["drum"]["thickness"])
+    return plan(study, data, final.liquid, deck, period=study["drum"]["thickness"])
 
 
-def finalize(run_dir: Path, manifest: dict) -> None:
-    """The sieving GSD, per-level table and plot in post/ (what `granuflow sieve` also writes)."""
-    from granuflow.analysis import sieve as sieving
-
-    result = sieving.analyse(run_dir)
-    mode = manifest["info"]["shaking"]["mode"]
-    sieving.write_gsd_csv(Path(run_dir) / "post/gsd.csv", result, mode)
-    sieving.write_levels_csv(Path(run_dir) / "post/levels.csv", result)
-    sieving.plot(Path(run_dir) / "post/gsd.png", result)
+SCENE = Scene("sieve", READS, prepare, starts_from="granulate", needs_liquid=True, wet=True,
+              description="granulated state shaken on a stack of mesh sieves")

@@ -1,0 +1,65 @@
+"""What a scene is: the config keys it reads, what it starts from, and the plan it renders."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from granuflow.errors import DeckError
+from granuflow.rundir import COMPLETE, Manifest, read_manifest
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A scene's rendering of one point: template and context, and what the run must do and leave."""
+
+    template: str
+    context: dict
+    max_steps: int
+    outputs: tuple[str, ...]
+    frames: dict = field(default_factory=dict)  # name -> {"atoms": path, "pairs": path or None}
+    resumable: bool = False
+    resume_keeps: tuple[str, ...] = ()
+    vmax_limit: float | None = None
+    expect: dict = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A scene: ``reads`` are the config keys its deck depends on (and nothing else may change it);
+    ``starts_from`` the scene whose completed run it continues (None: starts from the config)."""
+
+    name: str
+    reads: tuple[str, ...]
+    prepare: Callable  # prepare(study restricted to reads, point, Source or None, DeckWriter) -> Plan
+    starts_from: str | None = None
+    needs_liquid: bool = False
+    wet: bool = False  # the deck has liquid bridges: the manifest records the bridge model
+    description: str = ""
+
+    def source(self, directory: Path | None) -> "Source | None":
+        """The completed run this scene starts from; DeckError if it is not usable."""
+        if self.starts_from is None:
+            if directory is not None:
+                raise DeckError(f"scene '{self.name}' starts from the config; drop --from")
+            return None
+        if directory is None:
+            raise DeckError(f"scene '{self.name}' starts from a '{self.starts_from}' run: pass --from DIR")
+        manifest = read_manifest(directory)
+        if manifest.scene != self.starts_from:
+            raise DeckError(f"--from {directory} is a '{manifest.scene}' run; scene '{self.name}' needs a "
+                            f"'{self.starts_from}' run")
+        if not (Path(directory) / COMPLETE).exists():
+            raise DeckError(f"--from {directory} has not completed (no {COMPLETE}); run it first with "
+                            f"`granuflow run {directory}`")
+        return Source(Path(directory), manifest)
+
+
+@dataclass(frozen=True)
+class Source:
+    """A completed run a scene starts from."""
+
+    dir: Path
+    manifest: Manifest
