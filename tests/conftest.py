@@ -53,7 +53,7 @@ def fake_run(directory: Path, scene: str, study, point, frames: dict) -> Path:
     spec = registry.get(scene)
     part = study.restrict(spec.reads)
     manifest = rundir.Manifest(
-        format=rundir.FORMAT, scene=scene, point=point,
+        format=rundir.FORMAT, scene=scene, backend=spec.backend, point=point,
         config=rundir.ConfigSlice(spec.reads, part.cfg, part.hash, None), template={"name": "test", "sha256": ""},
         source=None, bridge_model=study.bridge_model if spec.wet else None,
         sieve_series_mm=study.sieve_series_mm() if spec.wet else (), fine_type=1, seed_type=2,

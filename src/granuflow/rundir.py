@@ -101,6 +101,7 @@ class Manifest:
 
     format: int
     scene: str
+    backend: str  # liggghts (granuflow run), cfdem (a case for cfdemSolverPiso)
     point: Point
     config: ConfigSlice
     template: dict  # {"name", "sha256"}
@@ -118,7 +119,7 @@ class Manifest:
     python: str
 
     #: What makes two renders the same deck (the rest records when and by what).
-    IDENTITY = ("format", "scene", "point", "config", "template", "source", "bridge_model", "sieve_series_mm",
+    IDENTITY = ("format", "scene", "backend", "point", "config", "template", "source", "bridge_model", "sieve_series_mm",
                 "fine_type", "seed_type", "fine_diameter", "run", "info", "files")
 
     def to_json(self) -> dict:

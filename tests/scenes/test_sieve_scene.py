@@ -22,6 +22,7 @@ from granuflow.io.dump import read_state, write_dump
 from granuflow.scenes import sieve as scene
 from granuflow.scenes.deck import DeckWriter
 from granuflow.scenes.granulate import ATOM_COLUMNS
+from granuflow.scenes import registry
 from granuflow.scenes.render import Point, render, write_run
 
 T = 5e-3
@@ -48,7 +49,7 @@ def sieve_run(tmp_path: Path, study, data, liquid=None, clumps=()) -> sieving.Si
     deck = DeckWriter(out)
     liquid = np.zeros(data.n) if liquid is None else np.asarray(liquid, float)
     plan = scene.plan(study, data, liquid, deck, period=T, rigid_clumps=clumps)
-    write_run(study, "sieve", Point(0.1, 0.12), plan, deck)
+    write_run(study, registry.get("sieve"), Point(0.1, 0.12), plan, deck)
     run(out)
     return sieving.analyse(out)
 

@@ -8,6 +8,7 @@ import click
 
 from granuflow.cli import cli
 from granuflow.cli.analysis import bench
+from granuflow.scenes.registry import SCENES
 
 
 @cli.command()
@@ -30,19 +31,22 @@ def check(config: Path) -> None:
 
 @cli.command()
 @click.argument("config", type=click.Path(path_type=Path))
-@click.option("--scene", required=True, type=click.Choice(["fill", "granulate", "sieve"]), help="Scene to render.")
+@click.option("--scene", required=True, type=click.Choice(list(SCENES)), help="Scene to render.")
 @click.option("--fill", "fill", type=float, required=True, help="Fill level f (fraction, e.g. 0.04).")
 @click.option("--liquid", type=float, default=None, help="Liquid content L on the seeds (fraction, e.g. 0.12).")
 @click.option("--from", "source", type=click.Path(path_type=Path), default=None,
               help="Completed run dir this scene starts from (granulate: a fill run; sieve: a granulate run).")
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Deck directory to write.")
-def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, out: Path) -> None:
+@click.option("--backend", default=None, help="What runs the scene (settle: liggghts or cfdem); default: the scene's first.")
+@click.option("--force", is_flag=True, help="Replace a completed run in --out (its outputs are deleted).")
+def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, out: Path,
+           backend: str | None, force: bool) -> None:
     """Render SCENE of CONFIG at one sweep point into a self-contained deck directory."""
     from granuflow.config import load
     from granuflow.scenes.render import Point
     from granuflow.scenes.render import render as render_scene
 
-    deck = render_scene(load(config), scene, Point(fill, liquid), out, source)
+    deck = render_scene(load(config), scene, Point(fill, liquid), out, source, force=force, backend=backend)
     click.echo(f"rendered {scene} -> {deck}")
 
 

@@ -34,6 +34,7 @@ class Scene:
     name: str
     reads: tuple[str, ...]
     prepare: Callable  # prepare(study restricted to reads, point, Source or None, DeckWriter) -> Plan
+    backend: str = "liggghts"  # what runs the deck: liggghts (granuflow run) or cfdem (a CFDEM case)
     starts_from: str | None = None
     needs_liquid: bool = False
     wet: bool = False  # the deck has liquid bridges: the manifest records the bridge model

@@ -6,10 +6,21 @@ from granuflow.errors import DeckError
 from granuflow.scenes import fill, granulate, sieve
 from granuflow.scenes.base import Scene
 
-SCENES: dict[str, Scene] = {s.name: s for s in (fill.SCENE, granulate.SCENE, sieve.SCENE)}
+#: Every (scene, backend); a scene's first backend here is its default.
+_ALL: tuple[Scene, ...] = (fill.SCENE, granulate.SCENE, sieve.SCENE)
+SCENES: dict[str, list[Scene]] = {}
+for _s in _ALL:
+    SCENES.setdefault(_s.name, []).append(_s)
 
 
-def get(name: str) -> Scene:
+def get(name: str, backend: str | None = None) -> Scene:
+    """The scene ``name`` with ``backend`` (default: the scene's first)."""
     if name not in SCENES:
         raise DeckError(f"scene '{name}' unknown; available scenes: {', '.join(SCENES)}")
-    return SCENES[name]
+    options = SCENES[name]
+    if backend is None:
+        return options[0]
+    for s in options:
+        if s.backend == backend:
+            return s
+    raise DeckError(f"scene '{name}' has no backend '{backend}'; available: {', '.join(s.backend for s in options)}")

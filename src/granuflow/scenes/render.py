@@ -13,12 +13,15 @@ from granuflow.errors import DeckError
 from granuflow.resources import template_dir
 from granuflow.rundir import FORMAT, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, sha256
 from granuflow.scenes import common, registry
+from granuflow.scenes.base import Scene
 from granuflow.scenes.deck import DeckWriter
 
 
-def environment() -> jinja2.Environment:
+def environment(backend: str = "liggghts") -> jinja2.Environment:
+    """Jinja for a backend's templates (templates/<backend>/, then templates/liggghts/: every backend's
+    DEM deck includes the shared LIGGGHTS blocks such as _materials.j2 by name)."""
     return jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(template_dir())),
+        loader=jinja2.FileSystemLoader([str(template_dir(backend)), str(template_dir())]),
         undefined=jinja2.StrictUndefined,  # a missing variable is a bug, never an empty string
         keep_trailing_newline=True,
         trim_blocks=True,
@@ -27,9 +30,10 @@ def environment() -> jinja2.Environment:
 
 
 def render(study: Study, scene: str, point: Point, out: Path, source: Path | None = None,
-           force: bool = False) -> Path:
-    """Write the deck for `scene` at `point` into `out` (replaced atomically)."""
-    spec = registry.get(scene)
+           force: bool = False, backend: str | None = None) -> Path:
+    """Write the deck for `scene` (with `backend`, default the scene's first) at `point` into `out`
+    (replaced atomically)."""
+    spec = registry.get(scene, backend)
     study.check_point(point.fill, point.liquid)
     if spec.needs_liquid and point.liquid is None:
         raise DeckError(f"scene '{scene}' needs --liquid (liquid content on the seeds, e.g. 0.12)")
@@ -39,17 +43,17 @@ def render(study: Study, scene: str, point: Point, out: Path, source: Path | Non
     deck = DeckWriter(Path(out))
     try:
         plan = spec.prepare(study.restrict(spec.reads), point, src, deck)
-        return write_run(study, scene, point, plan, deck, src, force)
+        return write_run(study, spec, point, plan, deck, src, force)
     except BaseException:
         deck.discard()
         raise
 
 
-def write_run(study: Study, scene: str, point: Point, plan, deck: DeckWriter, src=None, force: bool = False) -> Path:
+def write_run(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, src=None, force: bool = False) -> Path:
     """The deck of a prepared plan (templates rendered) and its manifest, committed into place."""
-    spec = registry.get(scene)
+    scene = spec.name
     part = study.restrict(spec.reads)
-    template = environment().get_template(plan.template)
+    template = environment(spec.backend).get_template(plan.template)
     context = {**plan.context, "scene": scene, "point": {"fill": point.fill, "liquid": point.liquid},
                "provenance": f"granuflow {__version__}, config {part.hash}"}
     deck.add_text("in.liggghts", template.render(**context, resume=False))
@@ -57,7 +61,7 @@ def write_run(study: Study, scene: str, point: Point, plan, deck: DeckWriter, sr
         deck.add_text("in.resume.liggghts", template.render(**context, resume=True))
     engine = study["engine"]
     manifest = Manifest(
-        format=FORMAT, scene=scene, point=point,
+        format=FORMAT, scene=scene, backend=spec.backend, point=point,
         config=ConfigSlice(keys=spec.reads, values=part.cfg, hash=part.hash,
                            path=str(study.path) if study.path else None),
         template={"name": plan.template, "sha256": sha256(Path(template.filename))},
