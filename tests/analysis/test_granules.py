@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from granuflow.analysis.bridges import BridgeNetwork
-from granuflow.analysis.granules import component_granules, detect, leiden_granules, morton_order, relabel
+from granuflow.analysis.granules import (LeidenGraph, component_granules, components, consensus_granules, detect,
+                                         leiden_granules, morton_order, relabel)
 from granuflow.errors import ConfigError
 
 
@@ -75,6 +76,7 @@ def test_leiden_is_deterministic_and_consensus_reports_nmi():
     assert same_partition(cons.labels, truth)
     assert cons.info["seeds"] == [11, 12, 13]
     assert cons.info["nmi_pairwise_mean"] == pytest.approx(1.0)
+    assert cons.info["consensus_rounds"] == 0 and cons.info["consensus_converged"]  # the runs agree: no re-detection
     # a higher resolution splits the planted groups further
     fine = detect(net, "leiden", resolution=8.0, seed=11)
     assert fine.n_granules > cons.n_granules
@@ -130,3 +132,133 @@ def test_iteration_setting_auto_and_explicit(monkeypatch):
     monkeypatch.setattr(granules, "AUTO_ONE_ITERATION_EDGES", 10)  # this graph now counts as large
     p = leiden_granules(net, seed=3)
     assert p.info["n_iterations"] == 1 and same_partition(p.labels, truth)
+
+
+def lattice_bed(m=10, seed=0):
+    """A dense wet bed without granules: every particle bonded to its 6 cubic-lattice neighbours,
+    lognormal bridge forces. Where Leiden draws its borders depends on the seed."""
+    rng = np.random.default_rng(seed)
+    idx = np.arange(m**3).reshape(m, m, m)
+    i = np.concatenate([idx[:-1].ravel(), idx[:, :-1].ravel(), idx[:, :, :-1].ravel()])
+    j = np.concatenate([idx[1:].ravel(), idx[:, 1:].ravel(), idx[:, :, 1:].ravel()])
+    return network(m**3, np.c_[i, j], rng.lognormal(0.0, 1.0, len(i)))
+
+
+def planted_grid(k=100, sizes=(8, 40), p_in=0.4, touching=8.0, seed=0):
+    """k granules (random bonds within, weights ~1) on a square grid, each touching its grid
+    neighbours through Poisson(touching) bridges as strong as its own: Leiden's runs disagree."""
+    rng = np.random.default_rng(seed)
+    size = rng.integers(sizes[0], sizes[1] + 1, k)
+    start = np.r_[0, np.cumsum(size)]
+    edges = []
+    for g in range(k):
+        a, b = np.triu_indices(size[g], 1)
+        bonded = rng.random(len(a)) < p_in
+        edges.append(start[g] + np.c_[a[bonded], b[bonded]])
+    side = int(np.ceil(np.sqrt(k)))
+    for g in range(k):
+        for h in (g + 1 if g % side + 1 < side else k, g + side):
+            if h < k:
+                n_b = rng.poisson(touching)
+                edges.append(np.c_[start[g] + rng.integers(0, size[g], n_b), start[h] + rng.integers(0, size[h], n_b)])
+    e = np.unique(np.sort(np.vstack(edges), axis=1), axis=0)  # one bridge per pair
+    return network(start[-1], e, rng.uniform(0.5, 1.5, len(e))), np.repeat(np.arange(k), size)
+
+
+def largest(labels):
+    return np.bincount(labels).max()
+
+
+def ari(a, b):
+    """Adjusted Rand index (Hubert and Arabie 1985) of two labelings."""
+    import igraph
+
+    return igraph.compare_communities(a.tolist(), b.tolist(), method="adjusted_rand")
+
+
+@pytest.mark.parametrize("backend", ["igraph", "leidenalg"])
+def test_consensus_does_not_join_granules_that_no_run_joined(backend):
+    net = lattice_bed()
+    runs = [leiden_granules(net, 1.0, s, backend) for s in range(3)]
+    # the replaced rule, components of the bridges kept by a majority, chains borders into one granule
+    together = sum((r.labels[net.i] == r.labels[net.j]).astype(int) for r in runs)
+    majority = components(net.n_particles, net.i[together >= 2], net.j[together >= 2])
+    biggest_run = max(largest(r.labels) for r in runs)
+    assert largest(majority) > 4 * biggest_run
+    cons = detect(net, "leiden", seed=0, n_seeds=3, backend=backend)
+    assert largest(cons.labels) <= 1.1 * biggest_run
+    info = cons.info
+    assert info["consensus_converged"] and info["consensus_rounds"] >= 1 and info["consensus_tau"] == 0.5
+    assert info["largest_granule_mass_fraction_per_seed"] == [largest(r.labels) / net.n_particles for r in runs]
+    assert info["largest_granule_mass_fraction_consensus"] == largest(cons.labels) / net.n_particles
+    assert len(info["nmi_consensus_vs_seed"]) == 3 and info["nmi_pairwise_min"] <= info["nmi_pairwise_mean"] < 1
+    # each consensus granule is connected through its own bridges (Leiden on a subgraph of them)
+    inside = cons.labels[net.i] == cons.labels[net.j]
+    pieces = components(net.n_particles, net.i[inside], net.j[inside])
+    assert len(set(zip(cons.labels, pieces))) == cons.n_granules
+
+
+@pytest.mark.parametrize("graph_seed", [0, 3])
+def test_consensus_finds_planted_granules_at_least_as_well_as_single_seeds(graph_seed):
+    net, truth = planted_grid(seed=graph_seed)
+    runs = [leiden_granules(net, 2.0, s) for s in range(3)]
+    single = np.mean([ari(r.labels, truth) for r in runs])
+    assert single < 0.75  # the runs do make mistakes here
+    cons = detect(net, "leiden", resolution=2.0, seed=0, n_seeds=3)
+    assert ari(cons.labels, truth) >= single
+    assert largest(cons.labels) <= max(largest(r.labels) for r in runs)
+
+
+def test_consensus_is_deterministic_and_one_seed_is_unchanged():
+    net = lattice_bed(m=8, seed=1)
+    positions = np.random.default_rng(4).random((net.n_particles, 3))
+    mass = np.random.default_rng(5).uniform(1.0, 64.0, net.n_particles)
+    a = detect(net, "leiden", seed=5, n_seeds=3, positions=positions, mass=mass)
+    b = detect(net, "leiden", seed=5, n_seeds=3, positions=positions, mass=mass)
+    np.testing.assert_array_equal(a.labels, b.labels)
+    assert a.info == b.info and a.info["seeds"] == [5, 6, 7]
+    heaviest = np.bincount(a.labels, mass)
+    assert a.info["largest_granule_mass_fraction_consensus"] == pytest.approx(heaviest[0] / mass.sum())
+    assert heaviest[0] == heaviest.max()  # granule 0 is the heaviest
+    one = detect(net, "leiden", seed=5, positions=positions)
+    ref = leiden_granules(net, seed=5, positions=positions)
+    np.testing.assert_array_equal(one.labels, ref.labels)
+    assert one.info == ref.info and "consensus_rounds" not in one.info
+
+
+def test_consensus_falls_back_to_the_best_partition_when_rounds_run_out():
+    net = lattice_bed(m=8, seed=1)
+    lg = LeidenGraph.build(net)
+    runs = [leiden_granules(net, 1.0, s, graph=lg) for s in range(3)]
+    best = runs[int(np.argmax([r.info["modularity"] for r in runs]))]
+    p = consensus_granules(net, runs, graph=lg, max_rounds=0)  # no round: the best seed
+    np.testing.assert_array_equal(p.labels, best.labels)
+    assert not p.info["consensus_converged"]
+    assert p.info["consensus_fallback"] == "highest-modularity partition of the seeds"
+    assert p.info["modularity_consensus"] == pytest.approx(best.info["modularity"])
+    assert len(p.info["consensus_contested_bridges"]) == 1 and p.info["consensus_contested_bridges"][0] > 0
+    done = consensus_granules(net, runs, graph=lg)
+    assert done.info["consensus_converged"] and done.info["consensus_contested_bridges"][-1] == 0
+    assert len(done.info["consensus_contested_bridges"]) == done.info["consensus_rounds"] + 1
+    net = lattice_bed()  # needs 2 rounds; after 1, the best partition of that round
+    runs = [leiden_granules(net, 1.0, s) for s in range(3)]
+    p = consensus_granules(net, runs, max_rounds=1)
+    assert not p.info["consensus_converged"]
+    assert p.info["consensus_fallback"] == "highest-modularity partition of round 1"
+    assert 0 < p.info["consensus_contested_bridges"][1] < p.info["consensus_contested_bridges"][0]
+    assert largest(p.labels) <= 1.1 * max(largest(r.labels) for r in runs)
+    with pytest.raises(ConfigError, match=r"tau=1.5 must be in \[0, 1\]"):
+        consensus_granules(net, runs, tau=1.5)
+
+
+def test_leiden_subgraph_keeps_edges_weights_and_numbering():
+    net = lattice_bed(m=5)
+    positions = np.random.default_rng(0).random((net.n_particles, 3))
+    lg = LeidenGraph.build(net, positions)
+    keep = np.flatnonzero(np.random.default_rng(1).random(len(net)) < 0.5)
+    sub = lg.subgraph(keep, np.arange(len(keep), dtype=float))
+    assert sub.graph.vcount() == net.n_particles and sub.graph.ecount() == len(keep)
+    for k, (u, v) in enumerate(sub.graph.get_edgelist()):  # weight k belongs to bridge keep[k]
+        assert {u, v} == {lg.new_id[net.i[keep[k]]], lg.new_id[net.j[keep[k]]]} and sub.weights[k] == k
+    labels = np.arange(net.n_particles)
+    np.testing.assert_array_equal(lg.rows(lg.nodes(labels)), labels)

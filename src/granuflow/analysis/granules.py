@@ -153,6 +153,24 @@ class LeidenGraph:
         g.add_edges(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
         return cls(g, np.asarray(net.weight, float).tolist(), new_id)
 
+    def subgraph(self, edges: np.ndarray, weights: np.ndarray) -> LeidenGraph:
+        """Only the given bridges (increasing indices), with new weights; every node stays, in the
+        same numbering. igraph's C copy keeps the edge order, so weights[k] belongs to edges[k]."""
+        g = self.graph.subgraph_edges(np.asarray(edges).tolist(), delete_vertices=False)
+        return LeidenGraph(g, np.asarray(weights, float).tolist(), self.new_id)
+
+    def rows(self, labels: np.ndarray) -> np.ndarray:
+        """Labels per graph node -> labels per particle row (undoes the Morton renumbering)."""
+        return labels if self.new_id is None else labels[self.new_id]
+
+    def nodes(self, labels: np.ndarray) -> np.ndarray:
+        """Labels per particle row -> labels per graph node."""
+        if self.new_id is None:
+            return labels
+        out = np.empty_like(labels)
+        out[self.new_id] = labels
+        return out
+
 
 def _check_leiden(backend: str, resolution: float) -> None:
     if backend not in BACKENDS:
@@ -194,8 +212,7 @@ def leiden_granules(net: BridgeNetwork, resolution: float = 1.0, seed: int = 0, 
     setting, n_iterations = n_iterations, resolve_iterations(n_iterations, len(net))
     lg = graph or LeidenGraph.build(net, positions)
     labels, q = leiden_labels(lg, resolution, seed, backend, n_iterations)
-    if lg.new_id is not None:
-        labels = labels[lg.new_id]
+    labels = lg.rows(labels)
     return Partition(relabel(labels, mass), "leiden", f"gamma={resolution:g}",
                      {"resolution": resolution, "seed": seed, "backend": backend,
                       "n_iterations": n_iterations, "iterations_setting": setting, "modularity": q})
@@ -208,20 +225,111 @@ def nmi(a: np.ndarray, b: np.ndarray) -> float:
     return float(igraph.compare_communities(a.tolist(), b.tolist(), method="nmi"))
 
 
-def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None) -> Partition:
-    """Consensus of several seeded runs: keep a bridge if its ends share a granule in more than
-    half the runs; granules = components. Records the pairwise seed-to-seed NMI."""
-    together = np.zeros(len(net), int)
-    for run in runs:
-        together += run.labels[net.i] == run.labels[net.j]
-    keep = together * 2 > len(runs)
-    labels = relabel(components(net.n_particles, net.i[keep], net.j[keep]), mass)
+#: Consensus clustering defaults: a bridge enters the re-detection graph if its ends share a
+#: granule in at least CONSENSUS_TAU of the partitions; at most CONSENSUS_MAX_ROUNDS rounds.
+#: Measured (docs/bench/leiden_consensus.md): planted graphs agree after 1-3 rounds; the synthetic
+#: packing, 3 seeds, after 3-4 rounds (2e4 particles), 4-6 (1e5), 5 (3e5), 5 seeds after 7 and 9:
+#: each round leaves 4-8x fewer contested bridges, down to a tail of some tens. tau 0.7 (unanimity
+#: for 3 seeds) shatters the packing into ~10x more granules; tau 0.3 changes little.
+CONSENSUS_TAU = 0.5
+CONSENSUS_MAX_ROUNDS = 10
+
+
+def co_association(net: BridgeNetwork, labelings) -> np.ndarray:
+    """Per bridge, the fraction of the labelings in which its two ends share a group."""
+    together = np.zeros(len(net))
+    for labels in labelings:
+        together += labels[net.i] == labels[net.j]
+    return together / len(labelings)
+
+
+def derived_seed(seeds, round_: int, run: int) -> int:
+    """The seed of re-detection ``run`` in consensus ``round_``: a hash of all the given seeds, so it
+    repeats for the same seeds; consecutive seeds (seed + k) would repeat the input runs instead."""
+    entropy = [int(s) % 2**64 for s in seeds] + [round_, run]
+    return int(np.random.SeedSequence(entropy).generate_state(1, np.uint32)[0] >> 1)  # < 2^31: a C int
+
+
+def _all_equal(labelings) -> bool:
+    first = relabel(labelings[0])  # relabel is canonical: equal partitions give equal arrays
+    return all(np.array_equal(first, relabel(labels)) for labels in labelings[1:])
+
+
+def _modularity(lg: LeidenGraph, labels: np.ndarray, resolution: float) -> float:
+    """Modularity of row labels on the bridge graph (the quantity every Leiden run maximises)."""
+    if not lg.weights:
+        return 0.0
+    return float(lg.graph.modularity(lg.nodes(labels).tolist(), weights=lg.weights, resolution=resolution))
+
+
+def _largest_fraction(labels: np.ndarray, mass) -> float:
+    weight = np.bincount(labels, weights=mass)
+    return float(weight.max(initial=0.0) / weight.sum()) if len(weight) else 0.0
+
+
+def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None, *, graph: LeidenGraph | None = None,
+                       tau: float = CONSENSUS_TAU, max_rounds: int = CONSENSUS_MAX_ROUNDS,
+                       weighted: bool = True) -> Partition:
+    """Consensus of several seeded Leiden runs by consensus clustering (Lancichinetti and Fortunato,
+    Sci. Rep. 2:336, 2012) on the bridges.
+
+    A round weights each bridge by the fraction of the current partitions that put its ends in one
+    granule (times the bridge's own weight if ``weighted``), drops bridges below ``tau`` and at 0,
+    and re-detects on what is left with the runs' Leiden settings, once per run (seeds from
+    derived_seed). Rounds repeat until the partitions agree; that partition is the consensus (runs
+    that agree already are it, after 0 rounds). Still disagreeing after ``max_rounds``: the current
+    partition of highest modularity (``consensus_converged`` False) - one Leiden result, nothing
+    joined across partitions, and after some rounds the others differ on a few bridges only.
+
+    The rule it replaces, components of the bridges kept by a majority, chains majority bridges
+    across the borders that each run respects: one granule of ~all the bed. ``weighted`` because on
+    planted granules it gains more ARI over the single runs than the bare fraction and is less often
+    below them (docs/bench/leiden_consensus.md). ``graph``: the LeidenGraph the runs used (its Morton
+    order is kept), else one is built. Records the seed-to-seed NMI, the consensus-to-seed NMI, the
+    bridges still contested (0 < fraction < 1) before each round and at the end, and the largest
+    granule's mass fraction (particle fraction without ``mass``) of every run and of the consensus."""
+    if not runs:
+        raise ValueError("consensus of no runs")
+    if not 0.0 <= tau <= 1.0:
+        raise ConfigError(f"tau={tau:g} must be in [0, 1]")
+    if max_rounds < 0:
+        raise ConfigError(f"max_rounds={max_rounds} must be >= 0")
+    settings = {(r.info["resolution"], r.info["backend"], r.info["n_iterations"]) for r in runs}
+    if len(settings) > 1:
+        raise ValueError(f"runs with different Leiden settings (resolution, backend, iterations): {settings}")
+    resolution, backend, n_iterations = settings.pop()
+    seeds = [r.info["seed"] for r in runs]
+    lg = graph or LeidenGraph.build(net)
+    weight = np.asarray(net.weight, float)
+    labelings, rounds, contested = [r.labels for r in runs], 0, []
+    while True:
+        fraction = co_association(net, labelings)
+        contested.append(int(np.count_nonzero((fraction > 0) & (fraction < 1))))
+        converged = _all_equal(labelings)
+        if converged or rounds == max_rounds:
+            break
+        rounds += 1
+        keep = np.flatnonzero((fraction >= tau) & (fraction > 0))
+        sub = lg.subgraph(keep, fraction[keep] * weight[keep] if weighted else fraction[keep])
+        labelings = [sub.rows(leiden_labels(sub, resolution, derived_seed(seeds, rounds, k), backend, n_iterations)[0])
+                     for k in range(len(runs))]
+    quality = [_modularity(lg, labels, resolution) for labels in labelings[:1 if converged else None]]
+    best = int(np.argmax(quality))
+    labels = relabel(labelings[best], mass)
     pairs = [nmi(a.labels, b.labels) for k, a in enumerate(runs) for b in runs[k + 1:]]
     info = dict(runs[0].info)
-    info.update({"seeds": [r.info["seed"] for r in runs], "modularity_per_seed": [r.info["modularity"] for r in runs],
+    info.update({"seeds": seeds, "modularity_per_seed": [r.info["modularity"] for r in runs],
                  "nmi_pairwise_mean": float(np.mean(pairs)) if pairs else 1.0,
                  "nmi_pairwise_min": float(np.min(pairs)) if pairs else 1.0,
-                 "nmi_consensus_vs_seed": [nmi(labels, r.labels) for r in runs]})
+                 "nmi_consensus_vs_seed": [nmi(labels, r.labels) for r in runs],
+                 "consensus": "lancichinetti-fortunato", "consensus_tau": tau, "consensus_weighted": weighted,
+                 "consensus_rounds": rounds, "consensus_max_rounds": max_rounds, "consensus_converged": converged,
+                 "consensus_contested_bridges": contested,
+                 "consensus_fallback": None if converged else
+                 f"highest-modularity partition of {'round ' + str(rounds) if rounds else 'the seeds'}",
+                 "modularity_consensus": quality[best],
+                 "largest_granule_mass_fraction_per_seed": [_largest_fraction(r.labels, mass) for r in runs],
+                 "largest_granule_mass_fraction_consensus": _largest_fraction(labels, mass)})
     info.pop("seed", None)
     info.pop("modularity", None)
     return Partition(labels, runs[0].method, runs[0].param, info)
@@ -240,4 +348,4 @@ def detect(net: BridgeNetwork, method: str, *, zeta=0.6, resolution=1.0, seed=0,
     graph = LeidenGraph.build(net, positions)  # one graph for every seed
     runs = [leiden_granules(net, resolution, seed + k, backend, n_iterations, mass=mass, graph=graph)
             for k in range(n_seeds)]
-    return runs[0] if n_seeds == 1 else consensus_granules(net, runs, mass)
+    return runs[0] if n_seeds == 1 else consensus_granules(net, runs, mass, graph=graph)
