@@ -12,6 +12,12 @@ configfile: "config/config.yaml"
 
 
 include: "workflow/rules/common.smk"
+
+
+envvars:
+    "GRANUFLOW_CONFIG",  # set by common.smk: the config file every render reads
+
+
 include: "workflow/rules/fill.smk"
 include: "workflow/rules/granulate.smk"
 include: "workflow/rules/granules.smk"
@@ -23,5 +29,5 @@ rule all:
     input:
         granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json", fill=FILLS, liquid=LIQUIDS),
         network=network_gsds(),
-        sieve=expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS),
+        sieve=sieve_gsds(),
         report=f"{RESULTS}/report/summary.csv",

@@ -13,7 +13,6 @@ from pathlib import Path
 
 from granuflow.errors import GranuflowError
 
-
 #: In a checkout (editable install) the same folders, where setuptools' editable finder does not map them.
 _CHECKOUT = {"granuflow.templates": "templates", "granuflow.schemas": "workflow/schemas"}
 

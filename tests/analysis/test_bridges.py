@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from granuflow.analysis.bridges import network_from_state, pair_forces, pairs_from_dump, pairs_from_state
-from granuflow.physics import BridgeModel
 from granuflow.engine.launch import find_engine, run_blocking
 from granuflow.errors import ConfigError, EngineError
 from granuflow.io.dump import open_dump, read_state
+from granuflow.physics import BridgeModel
 from granuflow.state import Box, ParticleState
 
 try:
@@ -186,6 +186,16 @@ def test_known_gap_overrides_rounded_positions():
     assert want / touching > 1.4
 
 
+def _relative_tangential_velocity(delta, vi, vj, ri, rj, omega_i, omega_j):
+    """The tangential relative surface velocity of a pair as LIGGGHTS's bridge model forms it, written
+    plainly: vt - (ri omega_i + rj omega_j)/|d| x d."""
+    r = np.linalg.norm(delta, axis=-1, keepdims=True)
+    n = delta / r
+    vr = vi - vj
+    vt = vr - np.sum(vr * n, axis=-1, keepdims=True) * n
+    return vt - np.cross((ri[:, None] * omega_i + rj[:, None] * omega_j) / r, delta)
+
+
 def _plain_bridge_forces(delta, ri, rj, li, lj, vi, vj, wi, wj, theta, **kw):
     """bridge_forces in the plain form, from the public formula functions (masked, per active pair)."""
     from granuflow import physics
@@ -198,9 +208,10 @@ def _plain_bridge_forces(delta, ri, rj, li, lj, vi, vj, wi, wj, theta, **kw):
     n = delta[on] / dist[on, None]
     cap = physics.capillary_force(gap[on], r_eff, vb[on], kw["surface_tension"], theta)
     vn = np.sum((vi - vj)[on] * n, axis=1)
-    visc_n = physics.viscous_normal_force(vn, gap[on], r_eff, kw["viscosity"], kw["min_sep_ratio"])
-    vt = physics.relative_tangential_velocity(delta[on], vi[on], vj[on], ri[on], rj[on], wi[on], wj[on])
-    ft = physics.viscous_tangential_coefficient(gap[on], r_eff, kw["viscosity"], kw["min_sep_ratio"])[:, None] * vt
+    c_n, c_t = physics.nase_coefficients(gap[on], r_eff, kw["viscosity"], kw["min_sep_ratio"])
+    visc_n = c_n * vn
+    vt = _relative_tangential_velocity(delta[on], vi[on], vj[on], ri[on], rj[on], wi[on], wj[on])
+    ft = c_t[:, None] * vt
     fv = (cap + visc_n)[:, None] * n + ft
     return on, gap, cap, visc_n, np.linalg.norm(ft, axis=1), np.linalg.norm(fv, axis=1), fv
 

@@ -7,12 +7,12 @@ import pytest
 
 import granuflow.io.dump as dump_module
 from granuflow.analysis.bridges import pairs_from_state
-from granuflow.physics import BridgeModel
 from granuflow.analysis.granules import morton_order, strongest_edges
 from granuflow.analysis.gsd import unwrap_periodic
 from granuflow.errors import DumpError
 from granuflow.io.dump import AtomDumpReader, write_dump
 from granuflow.io.tables import write_csv
+from granuflow.physics import BridgeModel
 from granuflow.state import Box, ParticleState
 
 COLUMNS = ["id", "type", "radius", "mass", "x", "y", "z", "vx", "vy", "vz",

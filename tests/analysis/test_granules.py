@@ -6,8 +6,16 @@ import numpy as np
 import pytest
 
 from granuflow.analysis.bridges import BridgeNetwork
-from granuflow.analysis.granules import (LeidenGraph, component_granules, components, consensus_granules, detect,
-                                         leiden_granules, morton_order, relabel)
+from granuflow.analysis.granules import (
+    LeidenGraph,
+    component_granules,
+    components,
+    consensus_granules,
+    detect,
+    leiden_granules,
+    morton_order,
+    relabel,
+)
 from granuflow.errors import ConfigError
 
 

@@ -3,10 +3,8 @@
 import numpy as np
 import pytest
 
-from granuflow.config import sieve_series_mm
 from granuflow.analysis.gsd import (
     GSD,
-
     continuous_gsd,
     distances,
     granule_table,
@@ -14,6 +12,7 @@ from granuflow.analysis.gsd import (
     sieve_gsd,
     unwrap_periodic,
 )
+from granuflow.config import sieve_series_mm
 from granuflow.state import Box, ParticleState
 
 RF, RS = 2.5e-4, 1e-3  # fine and seed radius [m]

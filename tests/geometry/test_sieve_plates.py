@@ -9,10 +9,16 @@ import meshio
 import numpy as np
 import pytest
 
+from granuflow.config import section_defaults
 from granuflow.engine import launch
 from granuflow.errors import ConfigError, DeckError
 from granuflow.geometry import quality
 from granuflow.geometry import sieve as geom
+from granuflow.geometry.drum import write_stl
+
+#: The study's series and spacing, as the config schema's defaults give them.
+STUDY_APERTURES = tuple(section_defaults("sieve")["apertures"])
+SPACING = section_defaults("sieve")["spacing"]
 
 T = 5e-3
 needs_engine = pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGGGHTS not installed")
@@ -20,10 +26,10 @@ needs_engine = pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGG
 
 @pytest.fixture(scope="module")
 def study_stack():
-    k = geom.cell_periods(geom.STUDY_APERTURES, T, 0.4)
+    k = geom.cell_periods(STUDY_APERTURES, T, 0.4)
     ly = k * T
     lx = 5 * ly
-    plates = geom.layout(geom.STUDY_APERTURES, lx, ly, z_top=len(geom.STUDY_APERTURES) * geom.SIEVE_SPACING)
+    plates = geom.layout(STUDY_APERTURES, lx, ly, z_top=len(STUDY_APERTURES) * SPACING, spacing=SPACING)
     return lx, ly, plates
 
 
@@ -37,7 +43,7 @@ def test_iso_table_values_are_returned_at_table_apertures():
 def test_study_series_fits_whole_pitches_with_near_nominal_wire(study_stack):
     lx, ly, plates = study_stack
     assert ly == pytest.approx(4 * T)  # 4 copies of the 5 mm drum slab
-    assert [p.aperture for p in plates[:-1]] == sorted(geom.STUDY_APERTURES, reverse=True)
+    assert [p.aperture for p in plates[:-1]] == sorted(STUDY_APERTURES, reverse=True)
     assert plates[-1].aperture == 0  # pan last
     for p in plates[:-1]:
         pitch = p.aperture + p.wire
@@ -45,7 +51,7 @@ def test_study_series_fits_whole_pitches_with_near_nominal_wire(study_stack):
         assert p.n_pitch_x * pitch == pytest.approx(lx, rel=1e-12)
         assert abs(p.wire / p.nominal_wire - 1) <= 0.4
     z = [p.z for p in plates]
-    assert np.allclose(np.diff(z), -geom.SIEVE_SPACING)
+    assert np.allclose(np.diff(z), -SPACING)
 
 
 def test_meshes_have_the_designed_open_area_and_no_slivers(study_stack):
@@ -65,7 +71,7 @@ def test_meshes_have_the_designed_open_area_and_no_slivers(study_stack):
 def test_stl_round_trip(tmp_path, study_stack):
     lx, ly, plates = study_stack
     mesh = geom.plate_mesh(plates[0], lx, ly)
-    back = meshio.read(geom.write_stl(mesh, tmp_path / "s.stl"))
+    back = meshio.read(write_stl(mesh, tmp_path / "s.stl"))
     assert len(back.cells_dict["triangle"]) == len(mesh.cells_dict["triangle"])
     assert (tmp_path / "s.stl").read_text().startswith("solid")
 
@@ -92,7 +98,7 @@ def test_liggghts_loads_the_whole_study_stack(tmp_path, study_stack):
     lx, ly, plates = study_stack
     names = []
     for p in plates:
-        geom.write_stl(geom.plate_mesh(p, lx, ly), tmp_path / f"{p.name}.stl")
+        write_stl(geom.plate_mesh(p, lx, ly), tmp_path / f"{p.name}.stl")
         names.append(p.name)
     top = plates[0].z + 0.03
     deck = "\n".join([

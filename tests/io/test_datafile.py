@@ -3,18 +3,17 @@
 from __future__ import annotations
 
 import math
-
 import shutil
 
 import numpy as np
 import pytest
 
+from granuflow.analysis.pipeline import largest_cluster_size
 from granuflow.engine import launch
 from granuflow.errors import DeckError
-from granuflow.analysis.pipeline import largest_cluster_size
 from granuflow.geometry import placement
-from granuflow.physics import BridgeModel
 from granuflow.io.datafile import GranularData, read_atomfile, read_data, write_atomfile, write_data
+from granuflow.physics import BridgeModel
 
 T = 5e-3
 needs_engine = pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGGGHTS not installed")

@@ -59,13 +59,12 @@ def test_capillary_force_touching_and_separated_by_hand():
 def test_viscous_forces_by_hand():
     mu, r_eff = 1e-3, 0.5e-3
     # gap/rEff = 0.1 > minSep: Nase with the real gap
-    fn = physics.viscous_normal_force(-0.01, 0.1 * r_eff, r_eff, mu, 0.02)
-    assert fn == pytest.approx(6 * math.pi * mu * r_eff * 0.01 / 0.1)
+    c_n, c_t = physics.nase_coefficients(0.1 * r_eff, r_eff, mu, 0.02)
+    assert c_n * -0.01 == pytest.approx(6 * math.pi * mu * r_eff * 0.01 / 0.1)
     # gap below minSep*rEff and touching pairs use minSep
-    assert physics.viscous_normal_force(1.0, 0.001 * r_eff, r_eff, mu, 0.02) == pytest.approx(
-        physics.viscous_normal_force(1.0, -1e-6, r_eff, mu, 0.02))
-    c = physics.viscous_tangential_coefficient(0.1 * r_eff, r_eff, mu, 0.02)
-    assert c == pytest.approx(-6 * math.pi * mu * r_eff * (0.5333333 * math.log(10) + 0.9588))
+    assert physics.nase_coefficients(0.001 * r_eff, r_eff, mu, 0.02)[0] == pytest.approx(
+        physics.nase_coefficients(-1e-6, r_eff, mu, 0.02)[0])
+    assert c_t == pytest.approx(-6 * math.pi * mu * r_eff * (0.5333333 * math.log(10) + 0.9588))
 
 
 def test_bridge_forces_pair_geometry():
@@ -90,11 +89,7 @@ def test_froude_numbers():
 def test_hertz_by_hand():
     y_eff = physics.effective_youngs_modulus(5.7e6, 0.3)
     assert y_eff == pytest.approx(5.7e6 / (2 * 0.91))  # two bodies of the same material
-    r_eff = physics.effective_radius(0.25e-3, 1e-3)
-    assert physics.hertz_normal_force(1e-6, r_eff, y_eff) == pytest.approx(4 / 3 * y_eff * math.sqrt(r_eff * 1e-6) * 1e-6)
-    assert physics.hertz_normal_force(-1e-6, r_eff, y_eff) == 0.0
-    beta = physics.restitution_damping_factor(0.2)
-    assert beta == pytest.approx(math.log(0.2) / math.sqrt(math.log(0.2) ** 2 + math.pi**2))
+    assert physics.effective_radius(0.25e-3, 1e-3) == pytest.approx(0.2e-3)
     m_eff = 2900 * 4 / 3 * math.pi * 0.25e-3**3 / 2
     t = physics.hertz_contact_time(0.125e-3, m_eff, y_eff, 0.1)
     assert t == pytest.approx(2.868 * (m_eff**2 / (0.125e-3 * y_eff**2 * 0.1)) ** 0.2)

@@ -19,10 +19,10 @@ from granuflow.engine.runner import run
 from granuflow.errors import DeckError
 from granuflow.io.datafile import GranularData, write_data
 from granuflow.io.dump import read_state, write_dump
+from granuflow.scenes import registry
 from granuflow.scenes import sieve as scene
 from granuflow.scenes.deck import DeckWriter
 from granuflow.scenes.granulate import ATOM_COLUMNS
-from granuflow.scenes import registry
 from granuflow.scenes.render import Point, render, write_run
 
 T = 5e-3

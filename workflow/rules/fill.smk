@@ -5,13 +5,11 @@ rule run_fill:
     log:
         f"{LOGS}/fill/f{{fill}}.log",
     params:
-        deck=lambda w: f"{RESULTS}/fill/f{w.fill}",
-        config=section_hash("seed", "drum", "particles", "material", "simulation"),
-        cfg=CFG,
+        config=scene_hash("fill"),
         launcher=LAUNCHER,
     threads: NP
     resources:
         tasks=NP,
     shell:
-        "(granuflow render {params.cfg} --scene fill --fill {wildcards.fill} --out {params.deck}"
-        " && granuflow run {params.deck} --np {threads} --launcher {params.launcher}) > {log} 2>&1"
+        "(granuflow render \"$GRANUFLOW_CONFIG\" --scene fill --fill {wildcards.fill} --out $(dirname {output})"
+        " && granuflow run $(dirname {output}) --np {threads} --launcher {params.launcher}) > {log} 2>&1"

@@ -7,15 +7,12 @@ rule run_granulate:
     log:
         f"{LOGS}/granulate/f{{fill}}_L{{liquid}}.log",
     params:
-        deck=lambda w: f"{RESULTS}/granulate/f{w.fill}_L{w.liquid}",
-        source=lambda w: f"{RESULTS}/fill/f{w.fill}",
-        config=section_hash("seed", "drum", "particles", "material", "liquid", "simulation"),
-        cfg=CFG,
+        config=scene_hash("granulate"),
         launcher=LAUNCHER,
     threads: NP
     resources:
         tasks=NP,
     shell:
-        "(granuflow render {params.cfg} --scene granulate --fill {wildcards.fill} --liquid {wildcards.liquid}"
-        " --from {params.source} --out {params.deck}"
-        " && granuflow run {params.deck} --np {threads} --launcher {params.launcher}) > {log} 2>&1"
+        "(granuflow render \"$GRANUFLOW_CONFIG\" --scene granulate --fill {wildcards.fill} --liquid {wildcards.liquid}"
+        " --from $(dirname {input.fill}) --out $(dirname {output})"
+        " && granuflow run $(dirname {output}) --np {threads} --launcher {params.launcher}) > {log} 2>&1"

@@ -1,5 +1,6 @@
 rule detect_granules:
-    """Granules from the liquid-bridge network: component (zeta) or Leiden community (gamma) detection."""
+    """Granules from the liquid-bridge network of a granulate run's frame: component (zeta) or
+    Leiden community (gamma) detection, with the bridge model the run was rendered with (its manifest)."""
     input:
         run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json",
     output:
@@ -7,15 +8,11 @@ rule detect_granules:
     log:
         f"{LOGS}/granules/{{frame}}/{{method}}_{{param}}/f{{fill}}_L{{liquid}}.log",
     params:
-        post=lambda w: f"{RESULTS}/granulate/f{w.fill}_L{w.liquid}/post",
-        out=lambda w: f"{RESULTS}/granules/{w.frame}/{w.method}_{w.param}/f{w.fill}_L{w.liquid}",
-        knob=lambda w: f"--zeta {w.param}" if w.method == "component" else (
-            f"--resolution {w.param} --n-seeds {STUDY['analysis']['leiden_seeds']}"
-            f" --backend {STUDY['analysis']['leiden_backend']}"
-            f" --iterations {STUDY['analysis']['leiden_iterations']}"),
-        model=model_flags(),
         seed=STUDY["seed"],
+        n_seeds=ANALYSIS["leiden_seeds"],
+        backend=ANALYSIS["leiden_backend"],
+        iterations=ANALYSIS["leiden_iterations"],
     shell:
-        "granuflow granules {params.post}/{wildcards.frame}.atoms --pairs {params.post}/{wildcards.frame}.pairs"
-        " --method {wildcards.method} {params.knob} --seed {params.seed} {params.model} --vtk"
-        " --out {params.out} > {log} 2>&1"
+        "granuflow granules $(dirname {input.run}) --frame {wildcards.frame} --method {wildcards.method}"
+        " --param {wildcards.param} --seed {params.seed} --n-seeds {params.n_seeds} --backend {params.backend}"
+        " --iterations {params.iterations} --vtk --out $(dirname {output.gsd}) > {log} 2>&1"

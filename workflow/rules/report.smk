@@ -1,14 +1,12 @@
 rule make_report:
-    """Method comparison across the sweep: summary.csv (d10/d50/d90, KS/W1 vs sieving) and GSD figures."""
+    """Method comparison across the sweep: summary.csv (d10/d50/d90, KS/W1 vs sieving) and GSD figures,
+    from exactly the GSDs this sweep lists (each read with its own record)."""
     input:
         network=network_gsds(),
-        sieve=expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS),
+        sieve=sieve_gsds(),
     output:
         summary=f"{RESULTS}/report/summary.csv",
     log:
         f"{LOGS}/report.log",
-    params:
-        results=RESULTS,
-        out=f"{RESULTS}/report",
     shell:
-        "granuflow report {params.results} --out {params.out} > {log} 2>&1"
+        "granuflow report {input} --out $(dirname {output.summary}) > {log} 2>&1"

@@ -7,16 +7,13 @@ rule run_sieve:
     log:
         f"{LOGS}/sieve/f{{fill}}_L{{liquid}}.log",
     params:
-        deck=lambda w: f"{RESULTS}/sieve/f{w.fill}_L{w.liquid}/deck",
-        source=lambda w: f"{RESULTS}/granulate/f{w.fill}_L{w.liquid}",
-        config=section_hash("seed", "material", "liquid", "simulation", "sieve"),
-        cfg=CFG,
+        config=scene_hash("sieve"),
         launcher=LAUNCHER,
     threads: NP
     resources:
         tasks=NP,
     shell:
-        "(granuflow render {params.cfg} --scene sieve --fill {wildcards.fill} --liquid {wildcards.liquid}"
-        " --from {params.source} --out {params.deck}"
-        " && granuflow run {params.deck} --np {threads} --launcher {params.launcher}"
-        " && granuflow sieve {params.deck} --out {output.gsd}) > {log} 2>&1"
+        "(granuflow render \"$GRANUFLOW_CONFIG\" --scene sieve --fill {wildcards.fill} --liquid {wildcards.liquid}"
+        " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck"
+        " && granuflow run $(dirname {output.gsd})/deck --np {threads} --launcher {params.launcher}"
+        " && granuflow sieve $(dirname {output.gsd})/deck --out {output.gsd}) > {log} 2>&1"

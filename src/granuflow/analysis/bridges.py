@@ -22,8 +22,8 @@ from scipy.spatial import cKDTree
 
 from granuflow import physics
 from granuflow.errors import ConfigError, DumpError
-from granuflow.physics.bridge import BridgeModel
 from granuflow.io.dump import Frame
+from granuflow.physics.bridge import BridgeModel
 from granuflow.state import ParticleState
 
 log = logging.getLogger(__name__)

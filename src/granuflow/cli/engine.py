@@ -15,6 +15,7 @@ from granuflow.scenes.registry import SCENES
 @click.argument("config", type=click.Path(path_type=Path))
 def check(config: Path) -> None:
     """Validate CONFIG (schema, then physics); print the derived plan."""
+    from granuflow import physics
     from granuflow.config import load
 
     study = load(config)
@@ -22,11 +23,17 @@ def check(config: Path) -> None:
     click.echo(f"  fines' Rayleigh time {study.rayleigh_time():.3g} s; timestep "
                f"{study['simulation']['timestep']:g} s = {study['simulation']['timestep'] / study.rayleigh_time():.2f} T_R")
     click.echo(f"  granulation: {study['drum']['revolutions']} rev at {study['drum']['rpm']} rpm = "
-               f"{study.granulate_steps()} steps")
+               f"{study.granulate_steps()} steps; drum Froude number "
+               f"{float(physics.drum_froude(study['drum']['diameter'], study['drum']['rpm'])):.3g}")
+    t_c = study.hertz_contact_time()
+    click.echo(f"  Hertz contact time of two fines at the wall speed {t_c:.3g} s; timestep = "
+               f"{study['simulation']['timestep'] / t_c:.3f} of it (LIGGGHTS stops above "
+               f"simulation.max_hertz_fraction = {study['simulation']['max_hertz_fraction']})")
+    points = len(study.points())
     for fill in study["sweep"]["fill_levels"]:
         c = study.counts(fill)
         click.echo(f"  fill {fill:g}: {c.fines} fines + {c.seeds} seeds")
-    click.echo(f"  sweep: {len(study.points())} points (fill x liquid)")
+    click.echo(f"  sweep: {points} point{'s' if points != 1 else ''} (fill x liquid)")
 
 
 @cli.command()

@@ -265,6 +265,16 @@ class Study:
                                   m["youngs_modulus"], m["poisson_ratio"])
             for s in ("fines", "seeds")))
 
+    def hertz_contact_time(self) -> float:
+        """Hertz contact duration of two fines meeting at the drum wall's speed [s] (LIGGGHTS's
+        check/timestep/gran compares the timestep with the same quantity at the speeds it sees)."""
+        m, f = self.cfg["material"], self.species("fines")
+        r = f["diameter"] / 2
+        mass = f["density"] * physics.particle_volume(r)
+        y_eff = physics.effective_youngs_modulus(m["youngs_modulus"], m["poisson_ratio"])
+        return float(physics.hertz_contact_time(physics.effective_radius(r, r), mass / 2, y_eff,
+                                                self.omega * self.radius))
+
     @property
     def omega(self) -> float:
         return 2 * math.pi * self.cfg["drum"]["rpm"] / 60.0

@@ -23,8 +23,17 @@ from granuflow import __version__
 from granuflow.engine import launch
 from granuflow.engine.logwatch import LogState, LogWatcher
 from granuflow.errors import DeckError, EngineError
-from granuflow.rundir import (COMPLETE, FAILED, Completion, Manifest, now, read_completion, read_manifest, sha256,
-                              write_completion)
+from granuflow.rundir import (
+    COMPLETE,
+    FAILED,
+    Completion,
+    Manifest,
+    now,
+    read_completion,
+    read_manifest,
+    sha256,
+    write_completion,
+)
 
 log = logging.getLogger(__name__)
 LOG = "log.liggghts"

@@ -23,14 +23,9 @@ import numpy as np
 
 from granuflow.errors import ConfigError
 from granuflow.geometry import quality
-from granuflow.geometry.drum import write_stl  # noqa: F401  (sieve meshes are written as the drum's)
 
 #: ISO 3310-1:2016 nominal wire diameter (mm) for square-mesh test sieves, by aperture (mm).
 ISO3310_WIRE_MM = {0.5: 0.315, 1.0: 0.56, 1.4: 0.71, 2.0: 1.0, 2.8: 1.12, 4.0: 1.4, 5.6: 1.6, 8.0: 2.0}
-#: Half-height 200 mm test sieves nest 25.4 mm apart (ASTM E11).
-SIEVE_SPACING = 0.0254
-#: The study's series: 8 mm down to 1 mm in sqrt(2) steps, then 0.5 mm (pan = 0).
-STUDY_APERTURES = tuple([8e-3 / math.sqrt(2) ** i for i in range(7)] + [0.5e-3])
 MAX_ASPECT = 2.0
 
 
@@ -82,13 +77,15 @@ def pitch_count(aperture: float, length: float, tolerance: float) -> tuple[int, 
     candidates = [n for n in (guess - 1, guess, guess + 1) if n >= 1 and length / n > aperture]
     if not candidates:
         raise ConfigError(f"sieve cell {length * 1e3:.2f} mm is smaller than the {aperture * 1e3:.2f} mm "
-                          "aperture plus a wire; raise sieve.cell_periods")
+                          "aperture plus a wire; the cell is a whole number of drum.thickness (y) or follows "
+                          "sieve.x_clearance (x): raise sieve.wire_tolerance or sieve.x_clearance")
     n = min(candidates, key=lambda k: abs(math.log((length / k - aperture) / w0)))
     wire = length / n - aperture
     if abs(wire / w0 - 1.0) > tolerance:
         raise ConfigError(f"no whole number of pitches of the {aperture * 1e3:.3f} mm sieve fits "
                           f"{length * 1e3:.2f} mm with a wire within {tolerance:.0%} of {w0 * 1e3:.3f} mm "
-                          f"(best {wire * 1e3:.3f} mm); change sieve.cell_periods or sieve.wire_tolerance")
+                          f"(best {wire * 1e3:.3f} mm); raise sieve.wire_tolerance (or change drum.thickness, which sets "
+                          "the cell)")
     return n, wire
 
 
@@ -105,7 +102,7 @@ def cell_periods(apertures, period: float, tolerance: float, max_periods: int = 
                       "raise sieve.wire_tolerance")
 
 
-def layout(apertures, lx: float, ly: float, z_top: float, *, spacing: float = SIEVE_SPACING,
+def layout(apertures, lx: float, ly: float, z_top: float, *, spacing: float,
            tolerance: float = 0.4) -> list[Plate]:
     """Plates from the top (largest aperture) down to the pan, ``spacing`` apart; z of the top plate given."""
     aps = sorted((float(a) for a in apertures), reverse=True)

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import csv
-import hashlib
+import functools
+import importlib.metadata
 import json
 import platform
 import sys
@@ -13,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from granuflow import __version__
+from granuflow.rundir import sha256
 
 FLOAT_FORMAT = "{:.9g}"  # 9 significant digits: ample for forces and sizes
 
@@ -126,35 +128,35 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return out
 
 
-_SHA256_CACHE: dict[tuple, str] = {}
+@functools.lru_cache(maxsize=256)
+def _sha256_of(path: str, inode: int, size: int, mtime_ns: int) -> str:
+    return sha256(path)
 
 
 def file_sha256(path: str | Path) -> str:
-    """SHA-256 of a file; remembered per (path, inode, size, mtime) within the process, so that
+    """rundir.sha256 of a file, remembered per (path, inode, size, mtime) within the process, so that
     the outputs of several methods on one dump hash it once."""
     st = Path(path).stat()
-    key = (str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
-    if key in _SHA256_CACHE:
-        return _SHA256_CACHE[key]
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 22), b""):
-            h.update(chunk)
-    _SHA256_CACHE[key] = h.hexdigest()
-    return _SHA256_CACHE[key]
+    return _sha256_of(str(Path(path).resolve()), st.st_ino, st.st_size, st.st_mtime_ns)
+
+
+def _version(dist: str) -> str:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
 
 
 def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results) -> dict:
-    """What made an output: granuflow and library versions, input hashes, parameters, results."""
-    import igraph
-    import scipy
-
+    """What made an output: granuflow and library versions, input hashes, parameters, results.
+    Versions come from the installed distributions: nothing is imported for them."""
     return {
         "granuflow": __version__,
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
         "python": platform.python_version(),
-        "libraries": {"numpy": np.__version__, "scipy": scipy.__version__, "igraph": igraph.__version__},
+        "libraries": {"numpy": np.__version__, "scipy": _version("scipy"), "igraph": _version("igraph"),
+                      "leidenalg": _version("leidenalg")},
         "inputs": {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in inputs.items() if p is not None},
         "parameters": parameters,
         **results,

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from granuflow.physics.contact import particle_volume
+from granuflow.physics.contact import effective_radius, particle_volume
 
 #: LIGGGHTS skips a bridge whose volume is below this (``volBond1000 < 1e-14``).
 MIN_BRIDGE_VOLUME = 1e-17  # m^3
@@ -103,34 +103,17 @@ def lubrication_ratio(gap, r_eff, min_sep_ratio):
     return np.where(gap <= 0, min_sep_ratio, ratio)
 
 
-def viscous_normal_force(vn, gap, r_eff, viscosity, min_sep_ratio):
-    """Nase normal lubrication force -6 pi mu rEff vn / max(minSep, gap/rEff) [N].
+def nase_coefficients(gap, r_eff, viscosity, min_sep_ratio):
+    """(c_n, c_t) [N s/m] of Nase's lubrication forces: F_visc,n = c_n vn with
+    c_n = -6 pi mu rEff / max(minSep, gap/rEff), and F_visc,t = c_t v_t,rel with
+    c_t = -6 pi mu rEff (8/15 ln(1/max(minSep, gap/rEff)) + 0.9588).
 
-    vn = (vi - vj) . n, n = (xi - xj)/|xi - xj|; signed like capillary_force.
+    vn = (vi - vj) . n, n = (xi - xj)/|xi - xj| (signed like capillary_force); v_t,rel is the
+    tangential relative surface velocity vt - (ri omega_i + rj omega_j)/|d| x d.
     """
-    return -6.0 * np.pi * viscosity * np.asarray(r_eff) * np.asarray(vn) / lubrication_ratio(gap, r_eff, min_sep_ratio)
-
-
-def viscous_tangential_coefficient(gap, r_eff, viscosity, min_sep_ratio):
-    """c such that F_visc,t = c * v_t,rel: -6 pi mu rEff (8/15 ln(1/ratio) + 0.9588) [N s/m]."""
     ratio = lubrication_ratio(gap, r_eff, min_sep_ratio)
-    return -6.0 * np.pi * viscosity * np.asarray(r_eff) * (_NASE_LOG_COEFF * np.log(1.0 / ratio) + _NASE_CONST)
-
-
-def relative_tangential_velocity(delta, vi, vj, ri, rj, omega_i, omega_j):
-    """Tangential relative surface velocity of a pair, as LIGGGHTS's bridge model forms it.
-
-    delta = xi - xj (minimum image), arrays of shape (n, 3). Returns (n, 3).
-    """
-    delta = np.asarray(delta, float)
-    r = np.linalg.norm(delta, axis=-1, keepdims=True)
-    n = delta / r
-    vr = np.asarray(vi, float) - np.asarray(vj, float)
-    vt = vr - np.sum(vr * n, axis=-1, keepdims=True) * n
-    ri = np.asarray(ri, float)[..., None]
-    rj = np.asarray(rj, float)[..., None]
-    wr = (ri * np.asarray(omega_i, float) + rj * np.asarray(omega_j, float)) / r
-    return vt - np.cross(wr, delta)
+    stokes = -6.0 * np.pi * viscosity * np.asarray(r_eff)
+    return stokes / ratio, stokes * (_NASE_LOG_COEFF * np.log(1.0 / ratio) + _NASE_CONST)
 
 
 def bridge_forces(delta, ri, rj, li, lj, vi, vj, omega_i, omega_j, *,
@@ -181,7 +164,7 @@ def bridge_forces_columns(delta, ri, rj, vb, vr, w, *, surface_tension, viscosit
         dx, dy, dz, dist, gap, ri, rj, vb = (q[on] for q in (dx, dy, dz, dist, gap, ri, rj, vb))
         vr, w = [q[on] for q in vr], [q[on] for q in w]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        r_eff = ri * rj / (ri + rj)
+        r_eff = effective_radius(ri, rj)
         pref = 2.0 * np.pi * r_eff * surface_tension
         th = np.asarray(theta, float)
         t = th if th.ndim == 0 else np.broadcast_to(th, active.shape)
@@ -197,10 +180,8 @@ def bridge_forces_columns(delta, ri, rj, vb, vr, w, *, surface_tension, viscosit
         nx, ny, nz = dx / dist, dy / dist, dz / dist
         vrx, vry, vrz = vr
         vn = _norm_dot(vrx, vry, vrz, nx, ny, nz)
-        ratio = lubrication_ratio(gap, r_eff, min_sep_ratio)
-        stokes = -6.0 * np.pi * viscosity * r_eff
-        visc_n = stokes * vn / ratio
-        coeff = stokes * (_NASE_LOG_COEFF * np.log(1.0 / ratio) + _NASE_CONST)
+        c_n, coeff = nase_coefficients(gap, r_eff, viscosity, min_sep_ratio)
+        visc_n = c_n * vn
         wx, wy, wz = w[0] / dist, w[1] / dist, w[2] / dist
         # vt = vr - vn n - w x delta, written out by components (as np.cross orders them)
         ftx = coeff * ((vrx - vn * nx) - (wy * dz - wz * dy))

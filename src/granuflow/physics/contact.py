@@ -34,21 +34,9 @@ def effective_youngs_modulus(y_i, nu_i, y_j=None, nu_j=None):
     return 1.0 / ((1.0 - np.square(nu_i)) / y_i + (1.0 - np.square(nu_j)) / y_j)
 
 
-def hertz_normal_force(overlap, r_eff, y_eff):
-    """Elastic Hertz normal force 4/3 Y* sqrt(r* delta) delta [N] (study Eq. 8, first term)."""
-    overlap = np.clip(np.asarray(overlap, float), 0.0, None)
-    return 4.0 / 3.0 * y_eff * np.sqrt(r_eff * overlap) * overlap
-
-
 def hertz_contact_time(r_eff, m_eff, y_eff, impact_speed):
     """Hertz elastic contact duration 2.87 (m*^2 / (r* Y*^2 v))^(1/5) [s] (Johnson 1985)."""
     return 2.868 * (np.square(m_eff) / (r_eff * np.square(y_eff) * np.asarray(impact_speed))) ** 0.2
-
-
-def restitution_damping_factor(restitution):
-    """beta = ln e / sqrt(ln^2 e + pi^2), the damping factor of Eqs. 8-9."""
-    ln_e = np.log(np.asarray(restitution, float))
-    return ln_e / np.sqrt(ln_e**2 + np.pi**2)
 
 
 def particle_volume(radius):

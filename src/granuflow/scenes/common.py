@@ -7,8 +7,8 @@ import math
 
 from granuflow import physics
 from granuflow.config import Study
-from granuflow.physics.bridge import BridgeModel
 from granuflow.geometry.drum import drum_wall
+from granuflow.physics.bridge import BridgeModel
 
 #: LIGGGHTS atom types. Type 1 must exist and types start at 1.
 FINES, SEEDS, WALL = 1, 2, 3

@@ -7,7 +7,6 @@ bridge pairs) and a data file, which the sieve and settle scenes start from.
 
 from __future__ import annotations
 
-
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS, pair_column_names

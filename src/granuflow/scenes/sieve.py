@@ -12,11 +12,11 @@ import math
 import numpy as np
 
 from granuflow import physics
+from granuflow.analysis.pipeline import largest_cluster_size
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.geometry import placement
 from granuflow.geometry import sieve as geom
-from granuflow.analysis.pipeline import largest_cluster_size
 from granuflow.io.datafile import GranularData, read_data, write_atomfile, write_data
 from granuflow.io.dump import read_state
 from granuflow.scenes import common

@@ -1,0 +1,50 @@
+"""The Snakemake workflow: lint, and what re-runs what (the hash of the keys each scene reads)."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from conftest import ROOT, SMOKE
+
+SNAKEMAKE = [sys.executable, "-m", "snakemake", "-s", str(ROOT / "Snakefile")]
+pytestmark = pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGGGHTS not installed")
+
+
+def snakemake(workdir: Path, config: Path, *args: str) -> str:
+    res = subprocess.run([*SNAKEMAKE, "--directory", str(workdir), "--configfile", str(config), "--cores", "1",
+                          *args], capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    return res.stdout + res.stderr
+
+
+def test_lint_finds_nothing_but_the_software_definition(tmp_path):
+    res = subprocess.run([*SNAKEMAKE, "--lint", "--configfile", str(SMOKE)], capture_output=True, text=True,
+                         cwd=tmp_path)
+    out = res.stdout + res.stderr
+    lints = {line.strip() for line in out.splitlines() if line.strip().startswith("* ")}
+    # LIGGGHTS has no conda package or container (Debian's, or a cluster's module): see the README
+    assert lints == {"* Specify a conda environment or container for each rule.:"}
+
+
+def test_reruns_follow_what_each_scene_reads(tmp_path):
+    config = tmp_path / "a.yaml"
+    shutil.copy(SMOKE, config)
+    target = "results/smoke/fill/f0.1/run.complete.json"
+    snakemake(tmp_path, config, target)
+    assert (tmp_path / target).exists()
+    moved = tmp_path / "elsewhere" / "b.yaml"
+    moved.parent.mkdir()
+    shutil.copy(config, moved)
+    assert "Nothing to be done" in snakemake(tmp_path, moved, "-n", target)  # same content, other path
+    faster = tmp_path / "rpm.yaml"
+    faster.write_text(config.read_text().replace("rpm: 60", "rpm: 50"))
+    assert "Nothing to be done" in snakemake(tmp_path, faster, "-n", target)  # the fill never turns the drum
+    granulate = "results/smoke/granulate/f0.1_L0.12/run.complete.json"
+    assert "run_granulate" in snakemake(tmp_path, faster, "-n", granulate)
+    wider = tmp_path / "wider.yaml"
+    wider.write_text(config.read_text().replace("diameter: 0.030", "diameter: 0.032"))
+    assert "run_fill" in snakemake(tmp_path, wider, "-n", target)
