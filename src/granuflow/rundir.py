@@ -88,9 +88,10 @@ class RunPlan:
     resumable: bool
     outputs: tuple[str, ...]  # files the deck writes; all must exist and be non-empty
     resume_keeps: tuple[str, ...]  # outputs written before the first restart (kept for a resume)
+    step_offset: int  # steps before the scene's own run (not counted in Completion.steps)
     frames: dict  # name -> {"atoms": path, "pairs": path or None}: the states analyses read
     vmax_limit: float | None
-    expect: dict  # counts the log must confirm (e.g. inserted fines and seeds)
+    expect: dict  # what the log must show: inserted counts; a bed's angular velocity to follow
     np: int
     launcher: str
 
@@ -192,7 +193,7 @@ class Completion:
     finished: str
     wall_seconds: float
     resumed_from_step: int
-    steps: int | None
+    steps: int | None  # the scene's own steps (the deck's last step minus RunPlan.step_offset)
     end_reason: str | None  # the deck's own stop criterion (e.g. steady, time_limit), if it has one
     end_time: float | None  # simulated time at the end [s]
     markers: dict

@@ -61,7 +61,7 @@ def test_insertion_shortfall_is_an_error(smoke_study, tmp_path):
     deck = _deck(smoke_study, tmp_path)
     _edit(deck, r"particles_in_region (\d+) region ins ntry_mc 100000$", "particles_in_region 20000 region ins ntry_mc 1000")
     manifest = json.loads((deck / "manifest.json").read_text())
-    manifest["run"]["expect"]["fines"] = 20000
+    manifest["run"]["expect"]["inserted"]["fines"] = 20000
     (deck / "manifest.json").write_text(json.dumps(manifest))
     with pytest.raises(EngineError, match=r"inserted \d+ fines but the config asks for 20000.*insertion_packing"):
         run(deck)
@@ -127,7 +127,7 @@ def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
     (deck / "restart" / "granulate.99800.restart").write_bytes(b"truncated")
     record = run(deck)
     assert 4000 <= record.resumed_from_step <= smoke_study.granulate_steps()
-    assert record.steps == smoke_study.granulate_steps() + 1
+    assert record.steps == smoke_study.granulate_steps()  # the wetting step is not the scene's
     assert (deck / "post" / "final.atoms").exists() and (deck / "post" / "start.atoms").exists()
     # a complete run is not repeated
     assert run(deck).finished == record.finished

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 from pathlib import Path
 
@@ -63,7 +64,17 @@ def start(deck: str | Path, cwd: str | Path, *, stdout=subprocess.DEVNULL, **kwa
     """Start LIGGGHTS in ``cwd`` in its own process group; the caller watches the log and waits."""
     argv = command(deck, **kwargs)
     return subprocess.Popen(argv, cwd=cwd, env=environment(), stdout=stdout, stderr=subprocess.STDOUT,
-                            text=True, errors="replace", start_new_session=True)
+                            text=True, errors="replace", start_new_session=True, preexec_fn=_die_with_parent)
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: SIGTERM when the runner dies, even by SIGKILL (Linux prctl
+    PR_SET_PDEATHSIG), so that no engine outlives the run that watches it; mpirun and srun pass
+    the SIGTERM on to their ranks."""
+    import ctypes
+
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
 
 
 def run_blocking(deck: str | Path, cwd: str | Path, **kwargs) -> subprocess.CompletedProcess:

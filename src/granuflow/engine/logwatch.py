@@ -22,6 +22,7 @@ class LogState:
     warnings: list[str] = field(default_factory=list)
     markers: dict[str, dict[str, str]] = field(default_factory=dict)
     version: str = ""
+    bed_rotation: list[float] = field(default_factory=list)  # thermo column wbed, if the deck prints it
     problem: str | None = None
     problem_line: str = ""
 
@@ -104,6 +105,8 @@ class LogWatcher:
         if atoms < s.atoms_max:
             self._fail(f"lost atoms: {s.atoms_max - atoms} particles left the simulation", line)
         s.atoms_max = max(s.atoms_max, atoms)
+        if "wbed" in row:  # LIGGGHTS prints c_wbed as wbed
+            s.bed_rotation.append(row["wbed"])
         vmax = row.get("vmaxc")  # LIGGGHTS prints c_vmaxc as vmaxc
         if self.vmax_limit and vmax is not None and vmax > self.vmax_limit:
             self._fail(f"unstable: a particle moves at {vmax:.3g} m/s, above the {self.vmax_limit:.3g} m/s "

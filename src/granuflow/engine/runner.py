@@ -9,6 +9,7 @@ running it again resumes from the last restart instead of starting over.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import logging
 import os
@@ -18,6 +19,8 @@ import signal
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from granuflow import __version__
 from granuflow.engine import launch
@@ -38,6 +41,7 @@ from granuflow.rundir import (
 log = logging.getLogger(__name__)
 LOG = "log.liggghts"
 SCREEN = "screen.txt"
+LOCK = "run.lock"
 _RESTART = re.compile(r"\.(\d+)\.restart$")
 
 
@@ -110,7 +114,7 @@ def _fail(run_dir: Path, manifest: Manifest, reason: str, line: str = "") -> Eng
 
 
 def _check_expectations(state: LogState, manifest: Manifest) -> tuple[str, str] | None:
-    expect = manifest.run.expect
+    expect = manifest.run.expect.get("inserted", {})
     inserted = state.markers.get("inserted")
     if expect and inserted:
         for kind, want in expect.items():
@@ -123,7 +127,7 @@ def _check_expectations(state: LogState, manifest: Manifest) -> tuple[str, str] 
 
 
 def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = None, force: bool = False,
-        fresh: bool = False) -> dict:
+        fresh: bool = False) -> Completion:
     """Run the deck in `run_dir`; return the completion record. Raises EngineError/DeckError."""
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
@@ -136,8 +140,43 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     launch.command("in.liggghts", np=np, launcher=launcher)  # missing engine/launcher fails here, before any change
     if not os.access(run_dir, os.W_OK):
         raise DeckError(f"cannot write into {run_dir}; fix its permissions or render the deck elsewhere")
+    with RunLock(run_dir):
+        return _run_locked(run_dir, manifest, np, launcher, force, fresh)
 
+
+class RunLock:
+    """One live run per run directory: an flock on run.lock holding the runner's PID (released by
+    the kernel when the process dies, however it dies)."""
+
+    def __init__(self, run_dir: Path):
+        self.path = Path(run_dir) / LOCK
+        self.fh = None
+
+    def __enter__(self):
+        self.fh = open(self.path, "a+")
+        try:
+            fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            self.fh.seek(0)
+            holder = self.fh.read().strip() or "?"
+            self.fh.close()
+            raise DeckError(f"{self.path.parent} is being run by another granuflow run (PID {holder}, {LOCK}); "
+                            "wait for it to end or stop it first") from None
+        self.fh.seek(0)
+        self.fh.truncate()
+        self.fh.write(f"{os.getpid()}\n")
+        self.fh.flush()
+        return self
+
+    def __exit__(self, *exc):
+        self.path.unlink(missing_ok=True)
+        self.fh.close()  # closing releases the lock
+
+
+def _run_locked(run_dir: Path, manifest: Manifest, np: int, launcher: str, force: bool, fresh: bool) -> Completion:
+    plan = manifest.run
     keeps = plan.resume_keeps
+    _remove_forced_restarts(run_dir)
     # A restart file is complete once the log shows a later thermo line (LIGGGHTS writes restarts
     # before thermo output): one cut short by a kill mid-write is never resumed from.
     last_step = LogWatcher(run_dir / LOG).poll().last.get("Step") if (run_dir / LOG).exists() else None
@@ -146,12 +185,31 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     if resume and not all((run_dir / k).exists() for k in keeps):
         log.warning("%s: restart files found but %s missing; starting over", run_dir, ", ".join(keeps))
         resume = None
-    if not resume:
-        shutil.rmtree(run_dir / "restart", ignore_errors=True)
-    _clear_outputs(run_dir, keeps if resume else [])
-    for sub in ("post", "restart", "dumps"):
-        (run_dir / sub).mkdir(exist_ok=True)
+    while True:
+        if not resume:
+            shutil.rmtree(run_dir / "restart", ignore_errors=True)
+        _clear_outputs(run_dir, keeps if resume else [])
+        for sub in ("post", "restart", "dumps"):
+            (run_dir / sub).mkdir(exist_ok=True)
+        try:
+            return _attempt(run_dir, manifest, np, launcher, resume)
+        except _UnreadableRestart as bad:
+            # e.g. a restart file truncated by a full disk: set it aside, resume from the previous one
+            path = resume[0]
+            path.rename(path.with_name(path.name + ".unreadable"))
+            resume = latest_restart(run_dir, resume[1] - 1)
+            log.warning("%s: LIGGGHTS could not read %s (%s); set aside as %s.unreadable, %s", run_dir, path.name,
+                        bad.line, path.name, f"resuming from {resume[0].name}" if resume else "starting over")
 
+
+class _UnreadableRestart(Exception):
+    def __init__(self, line: str):
+        super().__init__(line)
+        self.line = line
+
+
+def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) -> Completion:
+    plan = manifest.run
     total = int(plan.max_steps)
     variables: dict[str, object] = {}
     deck, first = "in.liggghts", 0
@@ -180,12 +238,25 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
             finally:
                 _kill(proc)
                 progress.close()
+                _remove_forced_restarts(run_dir)
+        state = watcher.poll()
+        if resume and proc.returncode != 0 and not state.last:  # died before its first thermo line
+            line = launch.first_error(run_dir / LOG, (run_dir / SCREEN).read_text(errors="replace"))
+            if "restart" in line.lower() or "atoms correctly" in line:
+                raise _UnreadableRestart(line)
         return _conclude(run_dir, manifest, watcher, proc, np=np, launcher=launcher, started=started, t0=t0,
                          first=first)
     except KeyboardInterrupt:
         raise _fail(run_dir, manifest, "interrupted") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _remove_forced_restarts(run_dir: Path) -> None:
+    """LIGGGHTS writes restart_forced_*.data when it is signalled: not ours to resume from (our
+    restart files are in restart/), so it never stays behind looking like an output."""
+    for p in Path(run_dir).glob("restart_forced_*"):
+        p.unlink(missing_ok=True)
 
 
 def _raise_interrupt(*_):
@@ -213,13 +284,34 @@ def _conclude(run_dir: Path, manifest: Manifest, watcher: LogWatcher, proc, *, n
         scene=manifest.scene, point=manifest.point, config_hash=manifest.config.hash, granuflow=__version__,
         liggghts=state.version, np=np, launcher=launcher, started=started, finished=now(),
         wall_seconds=round(time.monotonic() - t0, 3), resumed_from_step=first,
-        steps=int(state.last.get("Step", 0)) if state.last else None,
+        steps=int(state.last.get("Step", 0)) - plan.step_offset if state.last else None,
         end_reason=end.get("reason"),
         end_time=float(end["t"]) if "t" in end else int(end["step"]) * plan.timestep if "step" in end else None,
-        markers=state.markers, warnings=sorted(set(state.warnings)),
+        markers=state.markers, warnings=sorted(set(state.warnings)) + _bed_warnings(run_dir, state, plan),
         outputs={o: sha256(run_dir / o) for o in plan.outputs})
     write_completion(run_dir, record)
     return record
+
+
+#: A bed whose mean angular velocity stays below this fraction of the drum's does not follow the
+#: wall (it rests as a lump while the wall slips under it): no granulation happens. Measured: see README.
+MIN_BED_ROTATION = 0.1
+
+
+def _bed_warnings(run_dir: Path, state: LogState, plan) -> list[str]:
+    """Warn (log and completion record) when a rotating bed does not follow the drum."""
+    omega = plan.expect.get("bed_angular_velocity")
+    if not omega or not state.bed_rotation:
+        return []
+    turns = np.asarray(state.bed_rotation)
+    tail = turns[len(turns) // 4:]  # after spin-up
+    ratio = float(np.mean(tail) / omega) if len(tail) else float("nan")
+    if ratio < MIN_BED_ROTATION:
+        text = (f"GRANUFLOW WARNING: the bed does not follow the drum: its mean angular velocity is {ratio:.3f} of "
+                f"the drum's (below {MIN_BED_ROTATION}); the wall slips under a resting bed and nothing granulates")
+        log.warning("%s: %s", run_dir, text)
+        return [text]
+    return []
 
 
 def _kill(proc) -> None:

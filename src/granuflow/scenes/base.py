@@ -21,6 +21,7 @@ class Plan:
     frames: dict = field(default_factory=dict)  # name -> {"atoms": path, "pairs": path or None}
     resumable: bool = False
     resume_keeps: tuple[str, ...] = ()
+    step_offset: int = 0  # steps the deck takes before the scene's own run (granulate: the wetting step)
     vmax_limit: float | None = None
     expect: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)

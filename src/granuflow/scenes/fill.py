@@ -44,7 +44,7 @@ def prepare(study: Study, point, source, deck) -> Plan:
         outputs=("post/final.data", "post/final.atoms"),
         frames={"final": {"atoms": "post/final.atoms", "pairs": None}},
         vmax_limit=common.speed_limit(study, rotating=False),
-        expect={"fines": counts.fines, "seeds": counts.seeds},
+        expect={"inserted": {"fines": counts.fines, "seeds": counts.seeds}},
         info={"fines": counts.fines, "seeds": counts.seeds, "insertion_top_y": top,
               "settle": f"stops when rms speed < {sim['settle_speed']} m/s or after {sim['settle_time']} s"})
 

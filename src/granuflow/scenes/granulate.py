@@ -23,6 +23,9 @@ READS = ("drum", "particles", "material", "liquid", "simulation.timestep", "simu
 PAIR_KEYWORDS = " ".join(DEFAULT_PAIR_KEYWORDS)
 PAIR_COLUMNS = 33
 ATOM_COLUMNS = "id type radius mass x y z vx vy vz omegax omegay omegaz f_surfaceLiquidContent[0]"
+#: Periodic atom dumps (simulation.dump_interval), one plain file per step: Debian's LIGGGHTS has no
+#: gzip, and a resumed run rewrites the same steps' files instead of appending duplicates.
+SNAPSHOTS = "dumps/atoms.*.atoms"
 
 
 def atom_format() -> str:
@@ -63,6 +66,7 @@ def prepare(study: Study, point, source, deck) -> Plan:
         "moving_mesh": drum["rotation"] == "moving_mesh",
         "total_steps": steps,
         "dump_interval": study["simulation"]["dump_interval"],
+        "snapshots": SNAPSHOTS,
         "pair_keywords": PAIR_KEYWORDS,
         "pair_columns": PAIR_COLUMNS,
         "pair_format": pair_format(),
@@ -73,9 +77,10 @@ def prepare(study: Study, point, source, deck) -> Plan:
     return Plan(
         template=TEMPLATE, context=context, max_steps=steps, resumable=True,
         outputs=("post/start.atoms", "post/start.pairs", "post/final.atoms", "post/final.pairs", "post/final.data"),
-        frames=frames, resume_keeps=("post/start.atoms", "post/start.pairs"),
-        vmax_limit=common.speed_limit(study),
+        frames=frames, resume_keeps=("post/start.atoms", "post/start.pairs"), step_offset=1,
+        vmax_limit=common.speed_limit(study), expect={"bed_angular_velocity": study.omega},
         info={"steps": steps, "revolutions": drum["revolutions"], "omega_rad_s": study.omega,
+              "snapshots": SNAPSHOTS if study["simulation"]["dump_interval"] else None,
               "rotation": drum["rotation"], "source_config_hash": src.config.hash,
               "liquid_on": f"seeds (type {common.SEEDS}) only"})
 

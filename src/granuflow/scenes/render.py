@@ -72,7 +72,8 @@ def write_run(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, s
         fine_diameter=study["particles"]["fines"]["diameter"],
         run=RunPlan(max_steps=plan.max_steps, timestep=study["simulation"]["timestep"],
                     thermo_interval=plan.context["thermo_interval"], resumable=plan.resumable,
-                    outputs=tuple(plan.outputs), resume_keeps=tuple(plan.resume_keeps), frames=plan.frames,
+                    outputs=tuple(plan.outputs), resume_keeps=tuple(plan.resume_keeps), step_offset=plan.step_offset,
+                    frames=plan.frames,
                     vmax_limit=plan.vmax_limit, expect=plan.expect, np=engine["np"], launcher=engine["launcher"]),
         info=plan.info, files={}, created=now(), granuflow=__version__, python=platform.python_version())
     return deck.commit(manifest, force=force)

@@ -1,0 +1,128 @@
+"""A run directory has one live engine, dies with its runner, survives an unreadable restart,
+leaves no forced restarts, warns when the bed does not follow the drum; periodic dumps work."""
+
+from __future__ import annotations
+
+import copy
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import SMOKE_FILL, SMOKE_LIQUID
+
+from granuflow import config
+from granuflow.engine.logwatch import LogWatcher
+from granuflow.engine.runner import run
+from granuflow.errors import DeckError
+from granuflow.io.dump import read_state
+from granuflow.scenes.render import Point, render
+
+CLI = [sys.executable, "-m", "granuflow.cli.__main__"]
+
+
+def _study(smoke_study, **changes):
+    raw = copy.deepcopy(smoke_study.cfg)
+    for key, value in changes.items():
+        section, name = key.split("__")
+        raw[section][name] = value
+    return config.Study(config.validate(raw))
+
+
+def _engines_in(deck: Path) -> list[int]:
+    """PIDs of processes whose working directory is the deck (mpirun, LIGGGHTS)."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        try:
+            if proc.name.isdigit() and Path(os.readlink(proc / "cwd")).resolve() == deck.resolve():
+                pids.append(int(proc.name))
+        except OSError:
+            continue
+    return pids
+
+
+def _start(deck):
+    proc = subprocess.Popen([*CLI, "run", str(deck)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if (deck / "log.liggghts").exists() and LogWatcher(deck / "log.liggghts").poll().last.get("Step", 0) >= 2000:
+            return proc
+        time.sleep(0.05)
+    raise AssertionError("the run did not start")
+
+
+@pytest.mark.engine
+def test_one_live_run_per_deck_and_the_engine_dies_with_its_runner(smoke_study, fill_run, tmp_path):
+    deck = tmp_path / "gran"
+    render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    proc = _start(deck)
+    with pytest.raises(DeckError, match=rf"being run by another granuflow run \(PID {proc.pid}, run.lock\)"):
+        run(deck)
+    assert _engines_in(deck), "the engine runs in the deck"
+    proc.kill()  # SIGKILL: the runner cannot clean up, the kernel tells the engine
+    proc.wait()
+    deadline = time.monotonic() + 15
+    while _engines_in(deck) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _engines_in(deck), "an engine outlived its runner"
+    record = run(deck)  # the lock died with the runner: the run resumes
+    assert record.resumed_from_step >= 2000 and not list(deck.glob("restart_forced_*"))
+
+
+@pytest.mark.engine
+def test_an_unreadable_latest_restart_falls_back_to_the_previous_one(smoke_study, fill_run, tmp_path, caplog):
+    deck = tmp_path / "gran"
+    study = _study(smoke_study, drum__revolutions=0.5)  # long enough to be stopped midway
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    proc = _start(deck)
+    while LogWatcher(deck / "log.liggghts").poll().last.get("Step", 0) < 8200:  # the log confirms 4000, 6000, 8000
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=30)
+    assert not list(deck.glob("restart_forced_*"))  # LIGGGHTS's signal restart does not stay behind
+    confirmed = LogWatcher(deck / "log.liggghts").poll().last["Step"]
+    steps = sorted(int(f.name.split(".")[1]) for f in (deck / "restart").glob("*.restart"))
+    latest, previous = [s for s in steps if s <= confirmed][-2:][::-1]
+    path = deck / "restart" / f"granulate.{latest}.restart"
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 3])  # e.g. a full disk
+    record = run(deck)
+    assert record.resumed_from_step == previous and record.steps == study.granulate_steps()
+    assert (deck / "restart" / f"granulate.{latest}.restart.unreadable").exists()
+    assert f"could not read granulate.{latest}.restart" in caplog.text
+    assert f"resuming from granulate.{previous}.restart" in caplog.text
+
+
+@pytest.mark.engine
+def test_periodic_dumps_are_plain_files_one_per_step(smoke_study, fill_run, tmp_path):
+    study = _study(smoke_study, simulation__dump_interval=2500)
+    deck = render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "gran", source=fill_run)
+    run(deck)
+    snaps = sorted(deck.glob("dumps/atoms.*.atoms"), key=lambda p: int(p.name.split(".")[1]))
+    assert [int(p.name.split(".")[1]) for p in snaps] == [2500, 5000, 7500, 10000]
+    state = read_state(snaps[-1])
+    assert len(state) == len(read_state(deck / "post/final.atoms")) and state.liquid.max() > 0
+
+
+@pytest.mark.engine
+def test_a_bed_that_does_not_follow_the_drum_is_reported(smoke_study, fill_run, granulate_run, tmp_path):
+    assert not [w for w in run(granulate_run).warnings if "does not follow" in w]  # 0.1 rev: it does
+    # one revolution of the smoke drum: the small bed rocks on the slipping wall (L_z / I_z ~ 0.03 omega)
+    study = _study(smoke_study, drum__revolutions=1.0)
+    deck = render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "gran", source=fill_run)
+    record = run(deck)
+    assert [w for w in record.warnings if "the bed does not follow the drum" in w]
+
+
+def test_render_refuses_to_replace_a_completed_run(smoke_study, fill_run, granulate_run, tmp_path):
+    import shutil
+
+    done = tmp_path / "done"
+    shutil.copytree(granulate_run, done)
+    with pytest.raises(DeckError, match="holds a completed 'granulate' run that this render would replace; pass --force"):
+        render(smoke_study, "fill", Point(SMOKE_FILL), done)
+    assert (done / "post/final.atoms").exists()  # nothing deleted
+    render(smoke_study, "fill", Point(SMOKE_FILL), done, force=True)
+    assert not (done / "post").exists()
