@@ -24,4 +24,5 @@ rupture, the bridge model's parameters), ``kinematics`` (gravity, Froude numbers
 
 from granuflow.physics.bridge import *  # noqa: F401,F403
 from granuflow.physics.contact import *  # noqa: F401,F403
+from granuflow.physics.drag import *  # noqa: F401,F403
 from granuflow.physics.kinematics import *  # noqa: F401,F403
