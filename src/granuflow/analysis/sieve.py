@@ -5,9 +5,10 @@ to that far below the plate above; the pan from the box floor). The final atom d
 classified into the same intervals here, so the table does not depend on log parsing.
 
 GSD (sieve method): F(a) = mass that passed aperture a (everything on finer levels and
-the pan) / total; F(0) = 0. If the top plate retained mass, a last point at the next
-size up (the smallest skipped aperture, else the top aperture x sqrt 2: an open bin)
-makes the table end at 1, as the gsd.csv contract requires. Sizes within 0.5 % of an
+the pan) / total; F(0) = 0. If the top plate retained mass, the table ends at 1 with a last
+point at the smallest skipped aperture (the bridge-network bound says everything passes it),
+else at size inf: that mass is only known to be larger than the top sieve (censored), and
+quantiles that fall in it are inf, never an invented size. Sizes within 0.5 % of an
 entry of the run's sieve series (its manifest) are written as that entry (1.414... mm -> 1.41),
 so that the step functions of the network methods and of sieving jump at the same sizes and
 KS/W1 compare distributions, not rounding.
@@ -64,7 +65,7 @@ class SieveResult:
         cum = [0.0] + list(passed[:-1])
         if cum[-1] < 1.0 - 1e-12:
             above = [s for s in self.skipped_mm if s > a[-1]]
-            sizes.append(min(above) if above else a[-1] * math.sqrt(2))
+            sizes.append(min(above) if above else math.inf)
             cum.append(1.0)
         cum = np.minimum(np.maximum.accumulate(np.array(cum)), 1.0)
         cum[-1] = 1.0 if cum[-1] > 1.0 - 1e-12 else cum[-1]
@@ -139,22 +140,23 @@ def write_levels_csv(path: str | Path, result: SieveResult) -> Path:
 
 
 def plot(path: str | Path, result: SieveResult, title: str = "") -> Path:
-    """Mass fraction per level (bars) and the cumulative GSD."""
+    """Mass fraction per level (bars) and the cumulative GSD (drawn as every other GSD is)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    g = result.gsd()
+    from granuflow.report.figures import draw_gsd
+
+    point = result.record.get("point") or {}
+    where = f"f = {point['fill']:g}, L = {point['liquid']:g}, " if point.get("fill") is not None else ""
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
-    labels = ["pan" if a == 0 else f"{a:.2f}" for a in result.aperture_mm]
+    labels = ["pan" if a == 0 else f"{a:g}" for a in result.aperture_mm]
     ax1.bar(labels, result.mass / result.total)
     ax1.set_xlabel("retained on sieve (mm)")
     ax1.set_ylabel("mass fraction")
-    ax2.step(g.size_mm / result.fine_diameter_mm, g.cum_mass_fraction, where="post", marker="o")
-    ax2.set_xlabel("s / d_f")
-    ax2.set_ylabel("cumulative mass fraction")
-    ax2.set_ylim(0, 1.02)
-    fig.suptitle(title or f"sieving ({result.end_reason} at t = {result.end_time:.3g} s)")
+    draw_gsd(ax2, [(f"sieve {result.mode}", result.gsd())], result.fine_diameter_mm, result.sieve_series_mm)
+    fig.suptitle(title or f"sieving, {where}final state ({result.end_reason} at t = {result.end_time:.3g} s)",
+                 fontsize=9)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -11,40 +11,72 @@ from granuflow.state import ParticleState
 
 
 def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "",
-             sieve_series_mm=None) -> Path:
+             sieve_series_mm=None, lower_bound=None) -> Path:
     """Cumulative mass fraction vs scaled size s/d_f, one line with markers per curve, as in the
-    study's figures; the sieve apertures (the run's series, if given) are marked on a top axis in mm."""
+    study's figures; the sieve apertures (the run's series, if given) are marked on a top axis in mm.
+    ``lower_bound``: per curve, the mass fraction whose size is only a lower bound (granules that wrap
+    the periodic slab), shown in its legend entry."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.8, 3.6), dpi=150)
-    markers = "os^Dv<>ph*"
-    for k, (label, gsd) in enumerate(curves):
-        x = gsd.size_mm / fine_diameter_mm
-        ax.step(x, gsd.cum_mass_fraction, where="post", lw=1.4, label=label)
-        ax.plot(x, gsd.cum_mass_fraction, markers[k % len(markers)], ms=3.5, color=ax.lines[-1].get_color())
-    ax.set_xlabel(r"scaled granule size $s/d_f$")
-    ax.set_ylabel("cumulative mass fraction")
-    ax.set_ylim(0, 1.02)
-    ax.set_xlim(left=0)
-    ax.grid(alpha=0.3)
-    if sieve_series_mm:
-        top = ax.secondary_xaxis("top", functions=(lambda s: s * fine_diameter_mm, lambda mm: mm / fine_diameter_mm))
-        top.set_xticks([s for s in sieve_series_mm if s > 0])
-        top.set_xticklabels([f"{s:g}" for s in sieve_series_mm if s > 0])
-        top.set_xlabel("sieve aperture [mm]", fontsize=8)
-        top.tick_params(labelsize=7)
+    draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound)
     if title:
-        ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8, frameon=False, loc="lower right")
+        ax.set_title(title, fontsize=9, pad=18 if sieve_series_mm else 6)
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bound=None) -> None:
+    """The GSD curves on ``ax``: steps from the first positive size (the pan's (0, 0) is not a size),
+    a censored top class (size inf: mass only known to be above the top sieve) as an arrow to the
+    right with its mass fraction, lower-bound fractions in the legend."""
+    markers = "os^Dv<>ph*"
+    right = 0.0
+    for k, (label, gsd) in enumerate(curves):
+        size, cum = np.asarray(gsd.size_mm, float), np.asarray(gsd.cum_mass_fraction, float)
+        keep = size > 0
+        finite = keep & np.isfinite(size)
+        x = size[finite] / fine_diameter_mm
+        note = ""
+        if lower_bound is not None and np.isfinite(lower_bound[k]) and lower_bound[k] > 0:
+            note = f" ({lower_bound[k]:.0%} wraps the slab: sizes >=)"
+        line, = ax.step(x, cum[finite], where="post", lw=1.4, label=label + note)
+        ax.plot(x, cum[finite], markers[k % len(markers)], ms=3.5, color=line.get_color())
+        if len(x) and not np.isfinite(size[keep]).all():  # censored above the top sieve
+            ax.annotate(f"{1 - cum[finite][-1]:.0%} > {size[finite][-1]:g} mm", xy=(x[-1], cum[finite][-1]),
+                        xytext=(x[-1] * 1.08 + 0.3, cum[finite][-1]), fontsize=7, color=line.get_color(),
+                        va="center", arrowprops={"arrowstyle": "<-", "color": line.get_color()})
+        right = max(right, x.max(initial=0.0))
+    ax.set_xlabel(r"scaled granule size $s/d_f$")
+    ax.set_ylabel("cumulative mass fraction")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlim(0, right * 1.25 + 1)
+    ax.grid(alpha=0.3)
+    if sieve_series_mm:
+        top = ax.secondary_xaxis("top", functions=(lambda s: s * fine_diameter_mm, lambda mm: mm / fine_diameter_mm))
+        ticks = _spread([s for s in sieve_series_mm if s > 0], ax.get_xlim()[1] * fine_diameter_mm)
+        top.set_xticks(ticks)
+        top.set_xticklabels([f"{s:g}" for s in ticks])
+        top.set_xlabel("sieve aperture [mm]", fontsize=8)
+        top.tick_params(labelsize=7)
+    ax.legend(fontsize=7, frameon=False, loc="lower right")
+
+
+def _spread(ticks, span: float, min_gap: float = 0.06) -> list[float]:
+    """Tick values at least ``min_gap`` of the axis apart (finer sieves crowd at small sizes): the
+    largest are kept, and a smaller one only where its label has room."""
+    kept: list[float] = []
+    for t in sorted(ticks, reverse=True):
+        if t <= span and (not kept or kept[-1] - t >= min_gap * span):
+            kept.append(t)
+    return kept[::-1]
 
 
 def write_vtk(state: ParticleState, labels: np.ndarray, path: str | Path) -> Path:
