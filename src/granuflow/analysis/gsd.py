@@ -216,7 +216,14 @@ class GSD:
         return float(self.size_mm[min(k, len(self.size_mm) - 1)])
 
     def quantiles(self) -> dict[str, float]:
+        """d10, d50, d90 [mm]; inf where a quantile falls in a censored class (above the top sieve)."""
         return {"d10_mm": self.quantile(0.1), "d50_mm": self.quantile(0.5), "d90_mm": self.quantile(0.9)}
+
+    @property
+    def censored_above_mm(self) -> float:
+        """The size above which the mass is only known to be larger (a sieve's top aperture), or nan."""
+        finite = self.size_mm[np.isfinite(self.size_mm)]
+        return float(finite[-1]) if len(finite) < len(self.size_mm) and len(finite) else float("nan")
 
     def on_sieves(self, sieves) -> "GSD":
         """F at each aperture of a sieve series (mm, ascending, 0 = pan: a run's manifest holds it);
@@ -290,7 +297,10 @@ def distances(a: GSD, b: GSD, grid=None) -> dict[str, float]:
     (a sieve series: then nothing above its top aperture counts, where a sieve only knows
     that the mass is larger). Sizes <= 0 (the pan) are left out of the log axis."""
     grid = np.union1d(a.size_mm, b.size_mm) if grid is None else np.unique(np.asarray(grid, float))
-    grid = grid[grid > 0]
+    grid = grid[(grid > 0) & np.isfinite(grid)]
+    # above a censoring size (a sieve's top aperture) one GSD only knows "larger": not compared there
+    cap = np.nanmin([a.censored_above_mm, b.censored_above_mm, np.inf])
+    grid = grid[grid <= cap]
     diff = np.abs(a.at(grid) - b.at(grid))
     w1 = float(np.sum(diff[:-1] * np.diff(np.log(grid)))) if len(grid) > 1 else 0.0
     return {"ks": float(diff.max(initial=0.0)), "w1_log": w1}

@@ -121,8 +121,10 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
     write_granules(result, out, inp, params)
     if plot:
         where = f"f = {inp.point.fill:g}, L = {inp.point.liquid:g}, " if inp.point and inp.point.liquid else ""
+        t = result.table
         plot_gsd([(f"{method} {result.partition.param}", result.gsd())], out / "gsd.png", result.fine_diameter_mm,
-                 f"{where}{inp.frame_name or inp.atoms.name}, step {state.timestep}", inp.sieve_series_mm)
+                 f"{where}{inp.frame_name or inp.atoms.name} state, step {state.timestep}", inp.sieve_series_mm,
+                 [float(t.mass[t.spans_period].sum() / t.mass.sum())])
     if vtk:
         write_vtk(state, result.partition.labels, out / "granules.vtk")
     s = result.summary()

@@ -103,9 +103,10 @@ def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
             d = {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
         rows.append((c.method, c.value, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
-                     d["ks"], d["w1_log"], c.spanning))
-    names = ["method", "param", "frame", "fill", "liquid", "d10_mm", "d50_mm", "d90_mm", "ks_vs_sieve",
-             "w1_log_vs_sieve", "spanning_mass_fraction"]
+                     c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning))
+    # d.._mm = inf: the quantile lies above the top sieve (censored_above_mm), a size no sieve measured
+    names = ["method", "param", "frame", "fill", "liquid", "d10_mm", "d50_mm", "d90_mm", "censored_above_mm",
+             "ks_vs_sieve", "w1_log_vs_sieve", "spanning_mass_fraction"]
     cols = list(zip(*rows))
     return {n: np.array(v) for n, v in zip(names, cols)}
 
@@ -118,33 +119,35 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
     series = {(c.fill, c.liquid): c.sieve_series_mm for c in curves if c.method == "sieve"}
     ticks = series.get((curves[0].fill, curves[0].liquid), curves[0].sieve_series_mm)
 
-    def plot(pairs, name, title, point=None):
-        made.append(plot_gsd(pairs, out / name, d_f, title, series.get(point, ticks)))
+    def plot(sel, labels, name, title, point=None):
+        made.append(plot_gsd(list(zip(labels, (c.gsd for c in sel))), out / name, d_f, title,
+                             series.get(point, ticks), [c.spanning for c in sel]))
 
     for f, q in sorted({(c.fill, c.liquid) for c in final}):
         here = [c for c in final if (c.fill, c.liquid) == (f, q)]
-        plot([(c.label, c.gsd) for c in here], f"methods_f{f:g}_L{q:g}.png", f"all methods, f = {f:g}, L = {q:g}",
-             (f, q))
+        plot(here, [c.label for c in here], f"methods_f{f:g}_L{q:g}.png",
+             f"all methods, f = {f:g}, L = {q:g}, final state", (f, q))
     for key in sorted({(c.method, c.value) for c in final}):
         mine = [c for c in final if (c.method, c.value) == key]
         name = f"{key[0]}{'_' + key[1] if key[1] else ''}"
         for q in sorted({c.liquid for c in mine}):
             sel = sorted((c for c in mine if c.liquid == q), key=lambda c: c.fill)
             if len(sel) > 1:
-                plot([(f"f = {c.fill:g}", c.gsd) for c in sel], f"{name}_fill_L{q:g}.png",
-                     f"{sel[0].label}: effect of fill level, L = {q:g}")
+                plot(sel, [f"f = {c.fill:g}" for c in sel], f"{name}_fill_L{q:g}.png",
+                     f"{sel[0].label}: effect of fill level, L = {q:g}, final state")
         for f in sorted({c.fill for c in mine}):
             sel = sorted((c for c in mine if c.fill == f), key=lambda c: c.liquid)
             if len(sel) > 1:
-                plot([(f"L = {c.liquid:g}", c.gsd) for c in sel], f"{name}_liquid_f{f:g}.png",
-                     f"{sel[0].label}: effect of liquid content, f = {f:g}")
+                plot(sel, [f"L = {c.liquid:g}" for c in sel], f"{name}_liquid_f{f:g}.png",
+                     f"{sel[0].label}: effect of liquid content, f = {f:g}, final state")
     starts = {(c.method, c.param, c.fill, c.liquid): c for c in curves if c.frame == "start"}
     for c in final:
         s = starts.get((c.method, c.param, c.fill, c.liquid))
         if s is not None:
-            plot([("granulated", c.gsd), ("wetted, not rotated", s.gsd)],
+            plot([c, s], ["granulated (final)", "wetted, not rotated (start)"],
                  f"control_{c.method}_{c.value}_f{c.fill:g}_L{c.liquid:g}.png",
-                 f"{c.label}: granulation vs control, f = {c.fill:g}, L = {c.liquid:g}", (c.fill, c.liquid))
+                 f"{c.label}: final state vs wetted, unrotated control, f = {c.fill:g}, L = {c.liquid:g}",
+                 (c.fill, c.liquid))
     return made
 
 
