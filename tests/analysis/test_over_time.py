@@ -53,3 +53,16 @@ def test_frame_slices():
     assert parse_frames("1:-1", 6) == [1, 2, 3, 4] and parse_frames(None, 3) == [0, 1, 2]
     with pytest.raises(DumpError, match="not a slice"):
         parse_frames("a:b", 3)
+
+
+@pytest.mark.engine
+def test_cli_over_a_frame_range(dumped_run, tmp_path):
+    from granuflow.cli import main
+
+    assert main(["granules", str(dumped_run), "--frames", "0:3", "--method", "component", "--param", "0.6",
+                 "--out", str(tmp_path / "o")]) == 0
+    from granuflow.io.tables import read_csv
+
+    t = read_csv(tmp_path / "o/over_time.csv")
+    assert list(t["frame"]) == ["start", "atoms.2500.atoms", "atoms.5000.atoms"] and (tmp_path / "o/over_time.png").exists()
+    assert main(["granules", str(dumped_run / "post/final.atoms"), "--frames", ":", "--out", str(tmp_path / "x")]) == 2

@@ -92,11 +92,14 @@ def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_
               help="Atom type of the seed particles (default: the run's, else the larger size class).")
 @click.option("--fine-diameter", type=float, default=None,
               help="d_f for s/d_f [m] (default: the run's, else the smallest diameter).")
+@click.option("--frames", default=None,
+              help="Every frame of a run directory in step order (start, the periodic dumps, final), sliced as "
+                   "start:stop:step (':' = all): writes over_time.csv, gsd_over_time.csv, over_time.png.")
 @click.option("--plot/--no-plot", default=True, help="Write gsd.png.")
 @click.option("--vtk/--no-vtk", default=False, help="Write granules.vtk (particles coloured by granule).")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Output directory.")
 def granules(target, frame, pairs, pair_keywords, density, model_overrides, method, param, zeta, resolution, seed,
-             n_seeds, backend, iterations, seed_type, fine_diameter, plot, vtk, out):
+             n_seeds, backend, iterations, seed_type, fine_diameter, frames, plot, vtk, out):
     """Granules of one frame of a run directory (RUN --frame final) or of an atom dump: labels.csv,
     granules.csv, gsd.csv (+ its record gsd.json), gsd_sieve.csv, summary.json (+ gsd.png, granules.vtk) in OUT."""
     from granuflow.analysis.pipeline import find_granules, frame_input, load_network, write_granules
@@ -111,10 +114,21 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
         from granuflow.analysis.granules import resolve_iterations
 
         resolve_iterations(iterations, 0)  # a bad value fails before the dumps are read
-    inp = frame_input(target, frame, pairs, model_overrides, seed_type, fine_diameter)
-    state, net = load_network(inp, pair_keywords, density)
     args = {"zeta": value} if method == "component" else {
         "resolution": value, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
+    if frames is not None:
+        from granuflow.analysis.over_time import over_time, write_over_time
+
+        if not target.is_dir() or frame is not None:
+            raise click.BadParameter("--frames needs a run directory (and no --frame)", param_hint="--frames")
+        table, results = over_time(target, [(method, args)], frames, model_overrides)
+        point = read_point(target)
+        files = write_over_time(table, results, out, f"{method} {results[0][3].partition.param}, {point}")
+        click.echo(f"{len(results)} frames from {table['revolutions'][0]:.3g} to {table['revolutions'][-1]:.3g} "
+                   f"revolutions -> {files['summary']}")
+        return
+    inp = frame_input(target, frame, pairs, model_overrides, seed_type, fine_diameter)
+    state, net = load_network(inp, pair_keywords, density)
     result = find_granules(state, net, method, inp, **args)
     params = {"method": method, **args, "frame": inp.frame_name or inp.frame, "seed_type": inp.seed_type,
               "bridge_model": inp.model.as_dict(), "pair_source": "pair dump" if inp.pairs else "kd-tree"}
@@ -199,3 +213,11 @@ def bench_leiden(atoms, pairs, particles, iterations, n_seeds, resolution, seed,
     if n_seeds < 2:
         raise click.BadParameter(f"{n_seeds} < 2: the noise floor needs two seeds", param_hint="--seeds")
     click.echo(run_benchmark(counts, n_seeds, resolution, atoms, pairs, particles, seed, out))
+
+
+def read_point(run_dir: Path) -> str:
+    """'f = 0.1, L = 0.12' of a run directory (for titles)."""
+    from granuflow.rundir import read_manifest
+
+    p = read_manifest(run_dir).point
+    return f"f = {p.fill:g}" + (f", L = {p.liquid:g}" if p.liquid is not None else "")
