@@ -69,3 +69,18 @@ sieve:                         # DEM sieving (scene `sieve`), study section "Sie
 engine:
   np: 2                        # MPI ranks per run
   launcher: mpirun             # srun inside SLURM
+
+settle:                        # liquid settling, CFDEM case (scene `settle --backend cfdem`); docs/settling-cfdem.md
+  height: 0.3                  # m of still water; the bed starts just below the surface
+  width: 0.12                  # m, periodic x: holds the 0.1 m drum's bed + clearance
+  depth: 0.02                  # m, periodic z (drum axis): 4 drum slabs tiled
+  water_density: 998.2         # kg/m^3 (20 C)
+  water_viscosity: 1.002e-3    # Pa s (20 C)
+  drag_model: DiFeliceDrag     # CFDEM's settlingTestMPI choice; SchillerNaumannDrag settles fines ~7 % faster
+  model_type: B                # as the tutorial; A / Bfull add gradPForce + viscForce
+  coupling_interval: 100       # DEM steps per exchange: coupling time 5e-4 s at dt 5e-6 s
+  cell_size: 6.0e-3            # m = 3 seed diameters (the `divided` void-fraction limit)
+  cfd_timestep: 5.0e-4         # s = the coupling time (no CFD sub-steps)
+  ranks: 1                     # MPI ranks of the coupled run (split along x)
+  end_time: 1.5                # s
+  dump_interval: 0.05          # s between atom + pair dumps (settling GSD frames)

@@ -55,3 +55,11 @@ analysis:
   component_zetas: [0.6]
   leiden_resolutions: [1.0]
   leiden_seeds: 2
+
+settle:                        # CFDEM case (checked offline): a small column for the 30 mm drum's bed (18 mm wide)
+  height: 0.08                 # m of water
+  width: 0.03                  # m, periodic x: 5 cells of 6 mm
+  depth: 0.012                 # m, periodic z: 3 drum slabs of 5 mm = 2 cells
+  cfd_timestep: 1.0e-3         # s = the coupling time 100 x 1e-5 s (no CFD sub-steps)
+  end_time: 0.2                # s
+  dump_interval: 0.02          # s

@@ -314,6 +314,44 @@ properties:
       np: {description: MPI ranks per engine run., type: integer, minimum: 1, maximum: 4096, default: 1, unit: "-"}
       launcher: {description: "mpirun locally, srun inside SLURM.", enum: [mpirun, srun, none], default: mpirun, unit: "-"}
 
+  settle:
+    description: >
+      Liquid settling (scene `settle`, backend `cfdem`): the granulated state placed just below the
+      surface of a still-water column and left to settle, written as a CFDEM case (cfdemSolverPiso +
+      LIGGGHTS) for a machine that has CFDEM. The column is vertical along y (gravity -y, as in the
+      drum), walled at the bottom, open at the water surface, periodic along x and z; see
+      docs/settling-cfdem.md.
+    type: object
+    additionalProperties: false
+    default: {}
+    properties:
+      height: {description: "Water column height H: the CFD mesh and the DEM box span y = 0 (bottom wall) to H (water surface).", type: number, minimum: 0.01, maximum: 5, default: 0.3, unit: m}
+      width: {description: "Column width along x (periodic); must hold the bed's x extent plus clearance.", type: number, minimum: 0.005, maximum: 2, default: 0.12, unit: m}
+      depth: {description: "Column depth along z, the drum axis (periodic); rounded up to a whole number of drum slabs, which are tiled along z.", type: number, minimum: 0.001, maximum: 2, default: 0.02, unit: m}
+      clearance: {description: Free x length between the bed and its periodic image., type: number, minimum: 0, maximum: 0.1, default: 2.0e-3, unit: m}
+      placement_gap: {description: Gap between the top of the placed bed and the water surface., type: number, minimum: 0, maximum: 0.1, default: 1.0e-3, unit: m}
+      water_density: {description: "Water density (the CFD field rho that drag and Archimedes read); 20 degC water.", type: number, minimum: 500, maximum: 2000, default: 998.2, unit: kg/m^3}
+      water_viscosity: {description: "Dynamic viscosity of the water (20 degC); the case's kinematic nu = mu / rho.", type: number, exclusiveMinimum: 0, maximum: 10, default: 1.002e-3, unit: Pa s}
+      drag_model:
+        description: >
+          CFDEM drag force model. DiFeliceDrag (the settlingTestMPI tutorial's) uses the Dallavalle
+          Cd = (0.63 + 4.8/sqrt(Re))^2: in clear water 0.0804 m/s for a 0.5 mm fine vs 0.0864 m/s with
+          SchillerNaumannDrag, a result-changing choice.
+        enum: [DiFeliceDrag, SchillerNaumannDrag, KochHillDrag, GidaspowDrag]
+        default: DiFeliceDrag
+        unit: "-"
+      model_type:
+        description: "Volume-averaged Navier-Stokes form (Zhou et al. 2010). B (the tutorial's) takes drag + Archimedes; A and Bfull add gradPForce and viscForce, which CFDEM requires for them."
+        enum: [A, B, Bfull]
+        default: B
+        unit: "-"
+      coupling_interval: {description: "DEM steps per CFD-DEM data exchange (CFDEM couplingInterval = LIGGGHTS couple_every); the coupling time is this x simulation.timestep.", type: integer, minimum: 1, maximum: 100000, default: 100, unit: steps}
+      cell_size: {description: "Requested CFD cell edge; each axis gets the largest whole number of cells not smaller than it. The `divided` void fraction needs >= 3 largest particle diameters.", type: number, minimum: 1.0e-4, maximum: 0.5, default: 6.0e-3, unit: m}
+      cfd_timestep: {description: "CFD deltaT (fixed: CFDEM forbids an adjustable one); must divide the coupling time exactly and not exceed it.", type: number, exclusiveMinimum: 0, maximum: 0.1, default: 5.0e-4, unit: s}
+      ranks: {description: "MPI ranks of the coupled run (= numberOfSubdomains = DEM processors, all split along x).", type: integer, minimum: 1, maximum: 4096, default: 1, unit: "-"}
+      end_time: {description: "Settling time simulated (rounded up to a whole number of dump intervals).", type: number, exclusiveMinimum: 0, maximum: 100, default: 1.5, unit: s}
+      dump_interval: {description: "Time between atom + pair dumps (the settling GSD frames) and CFD field writes; rounded to a whole number of coupling times.", type: number, exclusiveMinimum: 0, maximum: 100, default: 0.05, unit: s}
+
 $defs:
   species:
     type: object
