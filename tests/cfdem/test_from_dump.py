@@ -79,3 +79,16 @@ def test_only_scenes_that_start_from_a_granulate_run(smoke_study, granulate_run,
 def test_frame_out_of_range(granulate_run):
     with pytest.raises(DumpError, match=r"no frame 5; it has 1 frame"):
         drum_state(granulate_run / "post/final.atoms", frame=5)
+
+
+def test_render_from_dump_on_the_command_line(granulate_run, tmp_path):
+    from conftest import SMOKE
+
+    from granuflow.cli import main
+    from granuflow.rundir import read_manifest
+
+    args = ["render", str(SMOKE), "--scene", "sieve", "--fill", str(SMOKE_FILL), "--liquid", str(SMOKE_LIQUID)]
+    assert main([*args, "--from-dump", str(granulate_run / "post/final.atoms"), "--out", str(tmp_path / "s")]) == 0
+    assert read_manifest(tmp_path / "s").scene == "sieve"
+    both = [*args, "--from", str(granulate_run), "--from-dump", str(granulate_run / "post/final.atoms")]
+    assert main([*both, "--out", str(tmp_path / "t")]) == 2

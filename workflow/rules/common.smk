@@ -32,9 +32,9 @@ wildcard_constraints:
     param=r"[0-9.]+",
 
 
-def scene_hash(scene):
+def scene_hash(scene, backend=None):
     """Hash of the config keys a scene reads: a params trigger that re-runs just what they change."""
-    return STUDY.restrict(registry.get(scene).reads).hash
+    return STUDY.restrict(registry.get(scene, backend).reads).hash
 
 
 def method_params():

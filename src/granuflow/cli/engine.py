@@ -43,23 +43,34 @@ def check(config: Path) -> None:
 @click.option("--liquid", type=float, default=None, help="Liquid content L on the seeds (fraction, e.g. 0.12).")
 @click.option("--from", "source", type=click.Path(path_type=Path), default=None,
               help="Completed run dir this scene starts from (granulate: a fill run; sieve: a granulate run).")
+@click.option("--from-dump", "from_dump", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
+              help="sieve, settle: start from an atom dump of your own drum run instead of --from (columns id, "
+                   "type, radius or diameter, mass or density, x y z, f_surfaceLiquidContent[0]; box periodic in z).")
+@click.option("--frame", type=int, default=-1, help="With --from-dump: the frame index (-1 = last).")
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Deck directory to write.")
 @click.option("--backend", default=None, help="What runs the scene (settle: liggghts or cfdem); default: the scene's first.")
 @click.option("--force", is_flag=True, help="Replace a completed run in --out (its outputs are deleted).")
-def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, out: Path,
-           backend: str | None, force: bool) -> None:
+def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, from_dump: Path | None,
+           frame: int, out: Path, backend: str | None, force: bool) -> None:
     """Render SCENE of CONFIG at one sweep point into a self-contained deck directory."""
     from granuflow.config import load
     from granuflow.scenes.render import Point
     from granuflow.scenes.render import render as render_scene
 
-    deck = render_scene(load(config), scene, Point(fill, liquid), out, source, force=force, backend=backend)
+    if from_dump is not None:
+        if source is not None:
+            raise click.BadParameter("give --from or --from-dump, not both", param_hint="--from-dump")
+        from granuflow.scenes.dump_source import render_from_dump
+
+        deck = render_from_dump(load(config), scene, Point(fill, liquid), out, from_dump, frame, backend, force)
+    else:
+        deck = render_scene(load(config), scene, Point(fill, liquid), out, source, force=force, backend=backend)
     click.echo(f"rendered {scene} -> {deck}")
 
 
 @cli.command()
 @click.argument("deck", type=click.Path(path_type=Path))
-@click.option("--np", "np", type=int, default=None, help="MPI ranks (default: engine.np of the config).")
+@click.option("--np", "np", type=click.IntRange(min=1), default=None, help="MPI ranks (default: engine.np of the config).")
 @click.option("--launcher", type=click.Choice(["mpirun", "srun", "none"]), default=None,
               help="How to start LIGGGHTS (default: engine.launcher of the config).")
 @click.option("--force", is_flag=True, help="Run again from scratch even if complete.")
@@ -79,14 +90,19 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
 @click.option("--liquid", type=float, required=True, help="Liquid content L on the seeds.")
 @click.option("--fractions", default="0.05,0.1,0.16,0.3,0.5,0.65", show_default=True,
               help="Timesteps to try, as fractions of the fines' Rayleigh time (the smallest is the reference).")
-@click.option("--np", "np", type=int, default=1, help="MPI ranks per run.")
+@click.option("--np", "np", type=int, default=1,
+              help="MPI ranks per run (the reference runs once more on another count, see above).")
 @click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Where the decks and runs go.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Write the table here (.md or .csv).")
 def bench_timestep(config: Path, fill: float, liquid: float, fractions: str, np: int, workdir: Path,
                    out: Path | None) -> None:
-    """Granulation run time against error over timesteps dt = k T_R, and where it becomes unstable."""
+    """Granulation run time against error over timesteps dt = k T_R, and where it becomes unstable.
+
+    Runs one fill, then one granulation per fraction. The reference (the smallest fraction) runs
+    once more on 2 ranks (1 rank if --np is not 1): a chaotic flow differs run to run with the
+    decomposition, and differences below that scatter are not timestep errors."""
     from granuflow.bench.timestep import run_benchmark
 
     ks = [float(k) for k in fractions.split(",") if k.strip()]

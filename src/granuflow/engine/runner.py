@@ -131,6 +131,9 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
     """Run the deck in `run_dir`; return the completion record. Raises EngineError/DeckError."""
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
+    if manifest.backend == "cfdem":
+        raise DeckError(f"{run_dir} is a CFDEM case: run it with {run_dir}/Allrun.sh where CFDEM is installed "
+                        f"(cfdemSolverPiso); check it here with `granuflow check-case {run_dir}`")
     plan = manifest.run
     np = np or plan.np
     launcher = launcher or plan.launcher
