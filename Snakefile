@@ -22,6 +22,7 @@ include: "workflow/rules/fill.smk"
 include: "workflow/rules/granulate.smk"
 include: "workflow/rules/granules.smk"
 include: "workflow/rules/sieve.smk"
+include: "workflow/rules/settle.smk"
 include: "workflow/rules/settle_cfdem.smk"
 include: "workflow/rules/report.smk"
 
@@ -31,5 +32,6 @@ rule all:
         granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json", fill=FILLS, liquid=LIQUIDS),
         network=network_gsds(),
         sieve=sieve_gsds(),
+        settle=settle_gsds(),
         settle_cases=expand(f"{RESULTS}/settle-cfdem/f{{fill}}_L{{liquid}}/check.txt", fill=FILLS, liquid=LIQUIDS),
         report=f"{RESULTS}/report/summary.csv",

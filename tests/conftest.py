@@ -59,7 +59,7 @@ def fake_run(directory: Path, scene: str, study, point, frames: dict) -> Path:
         sieve_series_mm=study.sieve_series_mm() if spec.wet else (), fine_type=1, seed_type=2,
         fine_diameter=study["particles"]["fines"]["diameter"],
         run=rundir.RunPlan(1, 1e-6, 1, False, tuple(v["atoms"] for v in frames.values()), (), 0, frames, None, {}, 1,
-                           "mpirun"),
+                           "mpirun", None),
         info={}, files={}, created=rundir.now(), granuflow="test", python="")
     rundir.write_manifest(directory, manifest)
     rundir.write_completion(directory, rundir.Completion(

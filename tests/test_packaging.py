@@ -4,7 +4,6 @@ ships only those), and the templates and schema ship inside the package."""
 from __future__ import annotations
 
 import tomllib
-
 from conftest import ROOT
 
 from granuflow.resources import schema_path, template_dir

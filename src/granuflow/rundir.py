@@ -94,6 +94,7 @@ class RunPlan:
     expect: dict  # what the log must show: inserted counts; a bed's angular velocity to follow
     np: int
     launcher: str
+    driver: str | None  # a granuflow module run as the engine process instead of LIGGGHTS (one rank)
 
 
 @dataclass(frozen=True)

@@ -50,3 +50,7 @@ def network_gsds():
 
 def sieve_gsds():
     return expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS)
+
+
+def settle_gsds():
+    return expand(f"{RESULTS}/settle/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS)

@@ -4,6 +4,7 @@ rule make_report:
     input:
         network=network_gsds(),
         sieve=sieve_gsds(),
+        settle=settle_gsds(),
     output:
         summary=f"{RESULTS}/report/summary.csv",
     log:

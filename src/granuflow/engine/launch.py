@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 import shutil
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 from granuflow.errors import EngineError
@@ -24,9 +26,29 @@ def find_engine() -> str:
     return exe
 
 
+def driver_command(driver: str, deck: str | Path, *, np: int = 1, variables: dict[str, object] | None = None,
+                   log: str = "log.liggghts") -> list[str]:
+    """The argv of a Python engine process (a run whose manifest declares a driver, e.g. the coupled
+    settle run, granuflow.fluid.run): LIGGGHTS's own arguments, one rank, no MPI launcher."""
+    if not driver.startswith("granuflow.") or not all(p.isidentifier() for p in driver.split(".")):
+        raise EngineError(f"driver '{driver}' is not a granuflow module; re-render the run")
+    if np != 1:
+        raise EngineError(f"this run's driver ({driver}) runs LIGGGHTS as a library on one rank; drop --np {np}")
+    if not (ctypes.util.find_library("liggghts") or os.environ.get("GRANUFLOW_LIBLIGGGHTS")):
+        raise EngineError(f"the LIGGGHTS library (libliggghts.so.3) is not installed; {INSTALL_HINT}")
+    argv = [sys.executable, "-m", driver, "-in", str(deck), "-log", log, "-echo", "none"]
+    for key, value in (variables or {}).items():
+        argv += ["-var", str(key), str(value)]
+    return argv
+
+
 def command(deck: str | Path, *, np: int = 1, launcher: str = "mpirun",
-            variables: dict[str, object] | None = None, log: str = "log.liggghts") -> list[str]:
-    """The argv that runs ``deck`` on ``np`` ranks. Paths are relative to the run directory."""
+            variables: dict[str, object] | None = None, log: str = "log.liggghts",
+            driver: str | None = None) -> list[str]:
+    """The argv that runs ``deck`` on ``np`` ranks (with ``driver``: `driver_command`). Paths are
+    relative to the run directory."""
+    if driver:
+        return driver_command(driver, deck, np=np, variables=variables, log=log)
     if launcher not in LAUNCHERS:
         raise EngineError(f"launcher '{launcher}' unknown; use one of {', '.join(LAUNCHERS)}")
     if np < 1:
@@ -39,16 +61,36 @@ def command(deck: str | Path, *, np: int = 1, launcher: str = "mpirun",
         mpirun = shutil.which("mpirun")
         if not mpirun:
             raise EngineError(f"'mpirun' not found on PATH; {INSTALL_HINT}")
+        slurm_options("mpirun")
         # --bind-to none: OpenMPI pins every 1-rank job to core 0, so concurrent jobs would share it.
         return [mpirun, "--bind-to", "none", "-np", str(np), *argv]
     if launcher == "srun":
         srun = shutil.which("srun")
         if not srun:
             raise EngineError("'srun' not found on PATH; use --launcher mpirun outside SLURM")
-        return [srun, "-n", str(np), *argv]
+        return [srun, *slurm_options("srun"), "-n", str(np), *argv]
     if np != 1:
         raise EngineError("--launcher none runs a single rank; use mpirun or srun for --np > 1")
     return argv
+
+
+def slurm_options(launcher: str, env=None) -> list[str]:
+    """Extra launcher options where granuflow runs inside a SLURM job (none elsewhere).
+
+    srun inside a job step (SLURM_STEP_ID set), such as the ``srun -n1 -c1`` in which Snakemake's SLURM
+    executor runs every job without an ``mpi`` resource: that step holds the job's CPUs, and a plain
+    ``srun -n 1`` waits for them forever without a word; ``--overlap`` shares them. In the batch step
+    (the executor's MPI jobs) srun needs nothing. mpirun in a job whose environment lost the allocation
+    (the executor keeps SLURM_JOB_ID but drops SLURM_NODELIST) cannot find its hosts: refused here
+    with the fix instead of OpenMPI's ras_base_allocate error."""
+    env = os.environ if env is None else env
+    if launcher == "srun":
+        return ["--overlap"] if env.get("SLURM_STEP_ID") else []
+    if launcher == "mpirun" and env.get("SLURM_JOB_ID") and not (env.get("SLURM_NODELIST")
+                                                                 or env.get("SLURM_JOB_NODELIST")):
+        raise EngineError("mpirun cannot start ranks in this SLURM job (its environment has SLURM_JOB_ID but no "
+                          "SLURM_NODELIST, as in Snakemake's SLURM executor); set engine.launcher: srun")
+    return []
 
 
 def environment() -> dict[str, str]:

@@ -135,12 +135,14 @@ def run(run_dir: str | Path, *, np: int | None = None, launcher: str | None = No
         raise DeckError(f"{run_dir} is a CFDEM case: run it with {run_dir}/Allrun.sh where CFDEM is installed "
                         f"(cfdemSolverPiso); check it here with `granuflow check-case {run_dir}`")
     plan = manifest.run
-    np = np or plan.np
-    launcher = launcher or plan.launcher
+    driver = plan.driver  # a Python engine process instead of LIGGGHTS (launch.driver_command)
+    np = np or (1 if driver else plan.np)
+    launcher = "none" if driver else launcher or plan.launcher
     if (run_dir / COMPLETE).exists() and not force:
         log.info("%s already complete (%s); use --force to run it again", run_dir, COMPLETE)
         return read_completion(run_dir)
-    launch.command("in.liggghts", np=np, launcher=launcher)  # missing engine/launcher fails here, before any change
+    # missing engine/launcher fails here, before any change
+    launch.command("in.liggghts", np=np, launcher=launcher, driver=driver)
     if not os.access(run_dir, os.W_OK):
         raise DeckError(f"cannot write into {run_dir}; fix its permissions or render the deck elsewhere")
     with RunLock(run_dir):
@@ -229,7 +231,8 @@ def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) 
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)  # scancel / Snakemake send SIGTERM
     try:
         with open(run_dir / SCREEN, "w") as screen:
-            proc = launch.start(deck, run_dir, np=np, launcher=launcher, variables=variables, log=LOG, stdout=screen)
+            proc = launch.start(deck, run_dir, np=np, launcher=launcher, variables=variables, log=LOG, stdout=screen,
+                                driver=manifest.run.driver)
             try:
                 while proc.poll() is None:
                     state = watcher.poll()

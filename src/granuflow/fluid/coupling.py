@@ -179,17 +179,51 @@ class CoupledRun:
         st = self.state if st is None else st
         return (st["rmass"][:, None] * st["v"] + 0.5 * self.dt * st["f"]).sum(axis=0)
 
+    # ----------------------------------------------------------------- restart
+    def save(self, path) -> None:
+        """The fluid state at the current coupling step (q, p, eps, step) as an .npz written
+        atomically: a LIGGGHTS restart file of the same step plus this file resume the run."""
+        import os
+        from pathlib import Path
+
+        path = Path(path)
+        tmp = path.with_name(path.name + ".tmp.npz")
+        np.savez(tmp, step=np.int64(self.step), nx=np.int64(self.grid.n[0]), ny=np.int64(self.grid.n[1]),
+                 p=self.fluid.p, eps=self.fluid.eps, **{f"q_{c}": self.fluid.q[c] for c in COMPONENTS})
+        os.replace(tmp, path)
+
+    def restore(self, path) -> None:
+        """Load a state written by `save` at the LIGGGHTS step `setup()` found (the restart's step).
+        The next interval re-does LIGGGHTS's setup (`run pre yes`), whose force evaluation gives the
+        first half-kick: it is accounted as at a fresh start (docs/settling.md, restart)."""
+        if not self._setup_done:
+            raise EngineError("CoupledRun.restore needs setup() first (it checks the restart's step)")
+        with np.load(path) as z:
+            if int(z["step"]) != self.step:
+                raise EngineError(f"fluid state {path} is of step {int(z['step'])}, LIGGGHTS restarted at step "
+                                  f"{self.step}: they must come from the same coupling step")
+            if (int(z["nx"]), int(z["ny"])) != tuple(self.grid.n):
+                raise EngineError(f"fluid state {path} is on a {int(z['nx'])} x {int(z['ny'])} grid, this run's "
+                                  f"grid is {self.grid.n[0]} x {self.grid.n[1]}: re-render or start fresh")
+            for c in COMPONENTS:
+                self.fluid.q[c] = np.array(z[f"q_{c}"])
+            self.fluid.p = np.array(z["p"])
+        self._update_eps(self.state)  # eps follows from the particles (identical to the saved one)
+        self._started = False
+
     # ----------------------------------------------------------------- the loop
-    def advance(self, intervals: int, observe=None) -> list[Record]:
+    def advance(self, intervals: int, observe=None, *, commands=(), post: bool = False) -> list[Record]:
         """Run `intervals` coupling intervals of `params.every` DEM steps; `observe(run, state)` may
-        return a dict stored in Record.extra."""
+        return a dict stored in Record.extra. `commands`: LIGGGHTS commands issued before each
+        interval's run in the same round trip (e.g. thermo variables); `post`: LIGGGHTS's run summary
+        (timings, dangerous neighbour builds) after the last interval."""
         if not self._setup_done:
             self.setup()
         p = self.params
         k = p.every
         T = k * self.dt
         g_vec = np.array(p.gravity, float)
-        for _ in range(intervals):
+        for n_done in range(intervals):
             st = self.state
             if len(st["id"]) == 0:
                 raise EngineError("no particles left in the coupled run")
@@ -204,7 +238,8 @@ class CoupledRun:
             # the first run re-does the setup so that its first half-kick already carries the drag
             first = not self._started
             res = self.lmp.call([("scatter_fix", (FIX_ID, values), {}),
-                                 ("run", (k,), {"pre": first, "post": False}),
+                                 *([("command", (list(commands),), {})] if commands else []),
+                                 ("run", (k,), {"pre": first, "post": post and n_done == intervals - 1}),
                                  ("gather", (_GATHER,), {})])
             self._started = True
             new = res[-1]

@@ -25,6 +25,7 @@ class Plan:
     vmax_limit: float | None = None
     expect: dict = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    driver: str | None = None  # e.g. granuflow.fluid.run: LIGGGHTS as a library, coupled to the fluid
 
 
 @dataclass(frozen=True)

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from granuflow.errors import DeckError
-from granuflow.scenes import fill, granulate, settle_cfdem, sieve
+from granuflow.scenes import fill, granulate, settle_cfdem, settle_liggghts, sieve
 from granuflow.scenes.base import Scene
 
 #: Every (scene, backend); a scene's first backend here is its default.
-_ALL: tuple[Scene, ...] = (fill.SCENE, granulate.SCENE, sieve.SCENE, settle_cfdem.SCENE)
+_ALL: tuple[Scene, ...] = (fill.SCENE, granulate.SCENE, sieve.SCENE, settle_liggghts.SCENE, settle_cfdem.SCENE)
 SCENES: dict[str, list[Scene]] = {}
 for _s in _ALL:
     SCENES.setdefault(_s.name, []).append(_s)

@@ -74,7 +74,8 @@ def write_run(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, s
                     thermo_interval=plan.context["thermo_interval"], resumable=plan.resumable,
                     outputs=tuple(plan.outputs), resume_keeps=tuple(plan.resume_keeps), step_offset=plan.step_offset,
                     frames=plan.frames,
-                    vmax_limit=plan.vmax_limit, expect=plan.expect, np=engine["np"], launcher=engine["launcher"]),
+                    vmax_limit=plan.vmax_limit, expect=plan.expect, np=1 if plan.driver else engine["np"],
+                    launcher="none" if plan.driver else engine["launcher"], driver=plan.driver),
         info=plan.info, files={}, created=now(), granuflow=__version__, python=platform.python_version())
     return deck.commit(manifest, force=force)
 
