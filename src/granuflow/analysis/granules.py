@@ -18,6 +18,12 @@ from granuflow.analysis.bridges import BridgeNetwork
 from granuflow.errors import ConfigError
 
 BACKENDS = ("igraph", "leidenalg")
+#: Leiden's objective: modularity (the study's; its communities can grow with the network, Fortunato
+#: and Barthelemy 2007) or the constant Potts model (CPM, resolution-limit-free: a community holds
+#: while its bridge weight per particle pair exceeds the resolution, in units of the weight scale).
+OBJECTIVES = ("modularity", "cpm")
+#: Partition.param prefix per objective.
+_SYMBOL = {"modularity": "gamma", "cpm": "cpm"}
 
 #: ``n_iterations="auto"``: 2 Leiden iterations (leidenalg's default), 1 above this many bridges.
 #: Measured (``granuflow bench leiden``, README): at 1e6 particles the second iteration costs ~2 s
@@ -138,7 +144,10 @@ class LeidenGraph:
     new_id: np.ndarray | None = None
 
     @classmethod
-    def build(cls, net: BridgeNetwork, positions: np.ndarray | None = None) -> "LeidenGraph":
+    def build(cls, net: BridgeNetwork, positions: np.ndarray | None = None, weight_scale: float = 1.0
+              ) -> "LeidenGraph":
+        """``weight_scale`` [N]: edge weights in its units (CPM's resolution is a weight density;
+        modularity does not depend on it)."""
         import igraph  # imported late: it takes ~0.7 s (it loads matplotlib)
 
         i, j, new_id = net.i, net.j, None
@@ -151,7 +160,8 @@ class LeidenGraph:
         # a zip of Python ints: the fastest edge input of the (limited-API) igraph wheels, ~2x
         # an (m, 2) ndarray and ~4x Graph(n, edges=ndarray); same edges in the same order
         g.add_edges(zip(np.asarray(i).tolist(), np.asarray(j).tolist()))
-        return cls(g, np.asarray(net.weight, float).tolist(), new_id)
+        weights = np.asarray(net.weight, float) if weight_scale == 1.0 else np.asarray(net.weight, float) / weight_scale
+        return cls(g, weights.tolist(), new_id)
 
     def subgraph(self, edges: np.ndarray, weights: np.ndarray) -> LeidenGraph:
         """Only the given bridges (increasing indices), with new weights; every node stays, in the
@@ -172,18 +182,21 @@ class LeidenGraph:
         return out
 
 
-def _check_leiden(backend: str, resolution: float) -> None:
+def _check_leiden(backend: str, resolution: float, objective: str = "modularity") -> None:
     if backend not in BACKENDS:
         raise ConfigError(f"Leiden backend '{backend}' unknown; use one of {', '.join(BACKENDS)}")
+    if objective not in OBJECTIVES:
+        raise ConfigError(f"Leiden objective '{objective}' unknown; use one of {', '.join(OBJECTIVES)}")
     if resolution <= 0:
         raise ConfigError(f"resolution={resolution} must be > 0")
 
 
-def leiden_labels(lg: LeidenGraph, resolution=1.0, seed=0, backend="igraph", n_iterations=2):
-    """Modularity communities (the study's Eq. with P_ij = k_i k_j / 2m and resolution gamma)
-    by Leiden (``n_iterations`` an int, see resolve_iterations); returns (labels per node of
-    ``lg.graph``, modularity). Deterministic for a given seed."""
-    _check_leiden(backend, resolution)
+def leiden_labels(lg: LeidenGraph, resolution=1.0, seed=0, backend="igraph", n_iterations=2, objective="modularity"):
+    """Communities by Leiden (``n_iterations`` an int, see resolve_iterations) of ``objective``:
+    modularity (the study's Eq. with P_ij = k_i k_j / 2m and resolution gamma) or CPM
+    (sum of internal weights minus resolution x n_c (n_c - 1) / 2 per community); returns (labels
+    per node of ``lg.graph``, the objective's quality). Deterministic for a given seed."""
+    _check_leiden(backend, resolution, objective)
     g, w = lg.graph, lg.weights
     if backend == "igraph":
         import igraph
@@ -192,30 +205,50 @@ def leiden_labels(lg: LeidenGraph, resolution=1.0, seed=0, backend="igraph", n_i
         # the C call returns its quality: with normalize_resolution it is the modularity (checked
         # against Graph.modularity in the tests), so it need not be computed again
         membership, quality = igraph.GraphBase.community_leiden(
-            g, edge_weights=w, resolution=resolution, normalize_resolution=True, n_iterations=n_iterations)
+            g, edge_weights=w, resolution=resolution, normalize_resolution=objective == "modularity",
+            n_iterations=n_iterations)
         return np.asarray(membership), float(quality) if len(w) else 0.0
     import leidenalg
 
-    part = leidenalg.find_partition(g, leidenalg.RBConfigurationVertexPartition, weights=w,
-                                    resolution_parameter=resolution, seed=seed, n_iterations=n_iterations)
+    kind = leidenalg.RBConfigurationVertexPartition if objective == "modularity" else leidenalg.CPMVertexPartition
+    part = leidenalg.find_partition(g, kind, weights=w, resolution_parameter=resolution, seed=seed,
+                                    n_iterations=n_iterations)
     labels = np.asarray(part.membership)
-    quality = g.modularity(labels.tolist(), weights=w, resolution=resolution) if len(w) else 0.0
-    return labels, float(quality)
+    return labels, _quality(lg, labels, resolution, objective, rows=False)
+
+
+def _quality(lg: LeidenGraph, labels: np.ndarray, resolution: float, objective: str, rows: bool = True) -> float:
+    """The objective's value of labels (per particle row, or per graph node with rows=False)."""
+    if not lg.weights:
+        return 0.0
+    nodes = (lg.nodes(labels) if rows else labels).tolist()
+    if objective == "modularity":
+        return float(lg.graph.modularity(nodes, weights=lg.weights, resolution=resolution))
+    nodes = np.asarray(nodes)
+    edges = np.asarray(lg.graph.get_edgelist())
+    inside = nodes[edges[:, 0]] == nodes[edges[:, 1]]
+    size = np.bincount(nodes).astype(float)
+    return float(np.sum(np.asarray(lg.weights)[inside]) - resolution * np.sum(size * (size - 1) / 2))
 
 
 def leiden_granules(net: BridgeNetwork, resolution: float = 1.0, seed: int = 0, backend: str = "igraph",
                     n_iterations="auto", positions: np.ndarray | None = None, mass=None,
-                    graph: LeidenGraph | None = None) -> Partition:
+                    graph: LeidenGraph | None = None, objective: str = "modularity",
+                    weight_scale: float = 1.0) -> Partition:
     """Leiden communities on the weighted bridge graph; ``positions`` enable Morton renumbering
-    (or pass ``graph``, a LeidenGraph of this network, to reuse it)."""
-    _check_leiden(backend, resolution)
+    (or pass ``graph``, a LeidenGraph of this network built with the same weight_scale, to reuse it)."""
+    _check_leiden(backend, resolution, objective)
     setting, n_iterations = n_iterations, resolve_iterations(n_iterations, len(net))
-    lg = graph or LeidenGraph.build(net, positions)
-    labels, q = leiden_labels(lg, resolution, seed, backend, n_iterations)
+    lg = graph or LeidenGraph.build(net, positions, weight_scale)
+    labels, q = leiden_labels(lg, resolution, seed, backend, n_iterations, objective)
     labels = lg.rows(labels)
-    return Partition(relabel(labels, mass), "leiden", f"gamma={resolution:g}",
-                     {"resolution": resolution, "seed": seed, "backend": backend,
-                      "n_iterations": n_iterations, "iterations_setting": setting, "modularity": q})
+    info = {"resolution": resolution, "objective": objective, "seed": seed, "backend": backend,
+            "n_iterations": n_iterations, "iterations_setting": setting, "quality": q}
+    if objective == "modularity":
+        info["modularity"] = q
+    else:
+        info["weight_scale_N"] = weight_scale
+    return Partition(relabel(labels, mass), "leiden", f"{_SYMBOL[objective]}={resolution:g}", info)
 
 
 def nmi(a: np.ndarray, b: np.ndarray) -> float:
@@ -255,13 +288,6 @@ def _all_equal(labelings) -> bool:
     return all(np.array_equal(first, relabel(labels)) for labels in labelings[1:])
 
 
-def _modularity(lg: LeidenGraph, labels: np.ndarray, resolution: float) -> float:
-    """Modularity of row labels on the bridge graph (the quantity every Leiden run maximises)."""
-    if not lg.weights:
-        return 0.0
-    return float(lg.graph.modularity(lg.nodes(labels).tolist(), weights=lg.weights, resolution=resolution))
-
-
 def _largest_fraction(labels: np.ndarray, mass) -> float:
     weight = np.bincount(labels, weights=mass)
     return float(weight.max(initial=0.0) / weight.sum()) if len(weight) else 0.0
@@ -294,13 +320,14 @@ def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None, *, 
         raise ConfigError(f"tau={tau:g} must be in [0, 1]")
     if max_rounds < 0:
         raise ConfigError(f"max_rounds={max_rounds} must be >= 0")
-    settings = {(r.info["resolution"], r.info["backend"], r.info["n_iterations"]) for r in runs}
+    settings = {(r.info["resolution"], r.info["backend"], r.info["n_iterations"], r.info["objective"],
+                 r.info.get("weight_scale_N", 1.0)) for r in runs}
     if len(settings) > 1:
-        raise ValueError(f"runs with different Leiden settings (resolution, backend, iterations): {settings}")
-    resolution, backend, n_iterations = settings.pop()
+        raise ValueError(f"runs with different Leiden settings (resolution, backend, iterations, objective): {settings}")
+    resolution, backend, n_iterations, objective, scale = settings.pop()
     seeds = [r.info["seed"] for r in runs]
-    lg = graph or LeidenGraph.build(net)
-    weight = np.asarray(net.weight, float)
+    lg = graph or LeidenGraph.build(net, weight_scale=scale)
+    weight = np.asarray(lg.weights, float)  # in the graph's units, the order of net's bridges
     labelings, rounds, contested = [r.labels for r in runs], 0, []
     while True:
         fraction = co_association(net, labelings)
@@ -311,14 +338,14 @@ def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None, *, 
         rounds += 1
         keep = np.flatnonzero((fraction >= tau) & (fraction > 0))
         sub = lg.subgraph(keep, fraction[keep] * weight[keep] if weighted else fraction[keep])
-        labelings = [sub.rows(leiden_labels(sub, resolution, derived_seed(seeds, rounds, k), backend, n_iterations)[0])
-                     for k in range(len(runs))]
-    quality = [_modularity(lg, labels, resolution) for labels in labelings[:1 if converged else None]]
+        labelings = [sub.rows(leiden_labels(sub, resolution, derived_seed(seeds, rounds, k), backend, n_iterations,
+                                            objective)[0]) for k in range(len(runs))]
+    quality = [_quality(lg, labels, resolution, objective) for labels in labelings[:1 if converged else None]]
     best = int(np.argmax(quality))
     labels = relabel(labelings[best], mass)
     pairs = [nmi(a.labels, b.labels) for k, a in enumerate(runs) for b in runs[k + 1:]]
     info = dict(runs[0].info)
-    info.update({"seeds": seeds, "modularity_per_seed": [r.info["modularity"] for r in runs],
+    info.update({"seeds": seeds, "quality_per_seed": [r.info["quality"] for r in runs],
                  "nmi_pairwise_mean": float(np.mean(pairs)) if pairs else 1.0,
                  "nmi_pairwise_min": float(np.min(pairs)) if pairs else 1.0,
                  "nmi_consensus_vs_seed": [nmi(labels, r.labels) for r in runs],
@@ -326,17 +353,20 @@ def consensus_granules(net: BridgeNetwork, runs: list[Partition], mass=None, *, 
                  "consensus_rounds": rounds, "consensus_max_rounds": max_rounds, "consensus_converged": converged,
                  "consensus_contested_bridges": contested,
                  "consensus_fallback": None if converged else
-                 f"highest-modularity partition of {'round ' + str(rounds) if rounds else 'the seeds'}",
-                 "modularity_consensus": quality[best],
+                 f"highest-{objective} partition of {'round ' + str(rounds) if rounds else 'the seeds'}",
+                 "quality_consensus": quality[best],
                  "largest_granule_mass_fraction_per_seed": [_largest_fraction(r.labels, mass) for r in runs],
                  "largest_granule_mass_fraction_consensus": _largest_fraction(labels, mass)})
-    info.pop("seed", None)
-    info.pop("modularity", None)
+    if objective == "modularity":
+        info.update(modularity_per_seed=info["quality_per_seed"], modularity_consensus=quality[best])
+    for key in ("seed", "modularity", "quality"):
+        info.pop(key, None)
     return Partition(labels, runs[0].method, runs[0].param, info)
 
 
 def detect(net: BridgeNetwork, method: str, *, zeta=0.6, resolution=1.0, seed=0, n_seeds=1,
-           backend="igraph", n_iterations="auto", positions=None, mass=None) -> Partition:
+           backend="igraph", n_iterations="auto", positions=None, mass=None, objective="modularity",
+           weight_scale=1.0) -> Partition:
     """One entry point for the CLI: 'component' or 'leiden' (several seeds -> consensus)."""
     if method == "component":
         return component_granules(net, zeta, mass)
@@ -344,8 +374,8 @@ def detect(net: BridgeNetwork, method: str, *, zeta=0.6, resolution=1.0, seed=0,
         raise ConfigError(f"granule method '{method}' unknown; use component or leiden")
     if n_seeds < 1:
         raise ConfigError(f"n_seeds={n_seeds} must be >= 1")
-    _check_leiden(backend, resolution)
-    graph = LeidenGraph.build(net, positions)  # one graph for every seed
-    runs = [leiden_granules(net, resolution, seed + k, backend, n_iterations, mass=mass, graph=graph)
-            for k in range(n_seeds)]
+    _check_leiden(backend, resolution, objective)
+    graph = LeidenGraph.build(net, positions, weight_scale)  # one graph for every seed
+    runs = [leiden_granules(net, resolution, seed + k, backend, n_iterations, mass=mass, graph=graph,
+                            objective=objective, weight_scale=weight_scale) for k in range(n_seeds)]
     return runs[0] if n_seeds == 1 else consensus_granules(net, runs, mass, graph=graph)

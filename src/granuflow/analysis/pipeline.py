@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from granuflow import physics
 from granuflow.analysis.bridges import BridgeModel, BridgeNetwork, network_from_state
 from granuflow.analysis.granules import Partition, detect
 from granuflow.analysis.gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask, write_gsd
@@ -183,6 +184,12 @@ class GranuleResult:
 def find_granules(state: ParticleState, net: BridgeNetwork, method: str, inp: FrameInput,
                   **detect_args) -> GranuleResult:
     """Granules by ``method`` (see granules.detect), their table, and d_f."""
+    if detect_args.get("objective") == "cpm" and "weight_scale" not in detect_args:
+        # CPM's resolution in physical terms: a bridge weight per particle pair, in units of two
+        # fines' contact capillary force (the strongest bridge two fines can hold)
+        r_f = inp.fine_diameter / 2 if inp.fine_diameter else float(state.radius.min())
+        detect_args = {**detect_args, "weight_scale": float(physics.contact_capillary_force(
+            r_f, r_f, inp.model.surface_tension, inp.model.theta))}
     part = detect(net, method, positions=state.x, mass=state.mass, **detect_args)
     table = granule_table(state, part.labels, seed_mask(state, inp.seed_type))
     d_f = inp.fine_diameter * 1e3 if inp.fine_diameter else fine_diameter_mm(state)  # fine_diameter is in m

@@ -86,6 +86,10 @@ def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_
 @click.option("--seed", type=int, default=0, help="leiden: random seed (first of --n-seeds).")
 @click.option("--n-seeds", type=int, default=1, help="leiden: seeds to run; >1 gives a consensus + NMI.")
 @click.option("--backend", type=click.Choice(["igraph", "leidenalg"]), default="igraph", help="leiden implementation.")
+@click.option("--objective", type=click.Choice(["modularity", "cpm"]), default="modularity",
+              help="leiden: modularity (the study's) or the constant Potts model (resolution-limit-free; "
+                   "--param is then a bridge weight per particle pair in units of two fines' contact capillary "
+                   "force 2 pi r_eff sigma cos theta).")
 @click.option("--iterations", default="auto", show_default=True,
               help="leiden: iterations; -1 = until stable; auto = 2, or 1 above 1e6 bridges (see README).")
 @click.option("--seed-type", type=int, default=None,
@@ -99,7 +103,7 @@ def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_
 @click.option("--vtk/--no-vtk", default=False, help="Write granules.vtk (particles coloured by granule).")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Output directory.")
 def granules(target, frame, pairs, pair_keywords, density, model_overrides, method, param, zeta, resolution, seed,
-             n_seeds, backend, iterations, seed_type, fine_diameter, frames, plot, vtk, out):
+             n_seeds, backend, objective, iterations, seed_type, fine_diameter, frames, plot, vtk, out):
     """Granules of one frame of a run directory (RUN --frame final) or of an atom dump: labels.csv,
     granules.csv, gsd.csv (+ its record gsd.json), gsd_sieve.csv, summary.json (+ gsd.png, granules.vtk) in OUT."""
     from granuflow.analysis.pipeline import find_granules, frame_input, load_network, write_granules
@@ -115,7 +119,8 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
 
         resolve_iterations(iterations, 0)  # a bad value fails before the dumps are read
     args = {"zeta": value} if method == "component" else {
-        "resolution": value, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations}
+        "resolution": value, "seed": seed, "n_seeds": n_seeds, "backend": backend, "n_iterations": iterations,
+        "objective": objective}
     if frames is not None:
         from granuflow.analysis.over_time import over_time, write_over_time
 

@@ -77,6 +77,12 @@ def capillary_force(gap, r_eff, vb, surface_tension, theta=0.0):
     return out
 
 
+def contact_capillary_force(ri, rj, surface_tension, theta):
+    """2 pi rEff gamma cos(theta) [N]: the capillary force of a bridge at contact (Rabinovich A11 at
+    zero overlap), the natural unit of bridge strength."""
+    return 2.0 * np.pi * effective_radius(ri, rj) * surface_tension * np.cos(theta)
+
+
 def _capillary_touching(g, r, v, t, pref):
     """Rabinovich A11 with LIGGGHTS's overlap correction (gap g <= 0); pref = 2 pi rEff gamma."""
     return -pref * np.cos(t) * (1.0 - g * np.sqrt(np.pi * r / (2.0 * v)))
