@@ -23,3 +23,7 @@ class EngineError(GranuflowError, RuntimeError):
 
 class DumpError(GranuflowError, ValueError):
     """A dump file is truncated or malformed."""
+
+
+class TableError(GranuflowError, ValueError):
+    """A CSV table cannot be read, is empty, ragged, or lacks a column it must have."""

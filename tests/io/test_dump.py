@@ -26,6 +26,7 @@ def atom_table(n, rng):
     data = rng.random((n, len(LIGGGHTS_COLUMNS)))
     data[:, 0] = rng.permutation(n) + 1
     data[:, 1] = rng.integers(1, 3, n)
+    data[:, 6] *= BOX.length[2]  # z is periodic: inside the box (atoms outside it are refused)
     return data
 
 

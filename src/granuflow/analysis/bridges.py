@@ -97,11 +97,16 @@ def _split_key(key: np.ndarray, n: int):
 
 def pairs_from_dump(frame: Frame, state: ParticleState):
     """Row pairs of the state listed in a pair/gran/local frame (columns id_i, id_j), and
-    LIGGGHTS's own gap (-delta) where the frame has ``delta``, else None."""
+    LIGGGHTS's own gap (-delta) where the frame has ``delta``, else None. That the frame is of the
+    atoms' run (its positions theirs) is checked where both files are read, by
+    pipeline.load_frame (io.dump.check_pair_positions), so that the error can name both."""
     if frame.timestep != state.timestep:
         raise DumpError(f"{frame.path}: pair frame is at step {frame.timestep}, atoms at step {state.timestep}")
-    rows_i = state.rows_of(frame.column("id_i").round().astype(np.int64))
-    rows_j = state.rows_of(frame.column("id_j").round().astype(np.int64))
+    id_i, id_j = (frame.column(c).round().astype(np.int64) for c in ("id_i", "id_j"))
+    try:
+        rows_i, rows_j = state.rows_of(id_i), state.rows_of(id_j)
+    except DumpError as exc:  # ids of another run: say which file
+        raise DumpError(f"{frame.where()}: {exc}") from None
     if not frame.has("delta"):
         return (*canonical_pairs(rows_i, rows_j), None)
     return canonical_pairs(rows_i, rows_j, -frame.column("delta"))

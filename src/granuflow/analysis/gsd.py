@@ -269,11 +269,37 @@ def write_gsd(path, gsd: GSD, method: str, param: str, fine_diameter_mm: float, 
 
 
 def read_gsd_csv(path, method: str | None = None, param: str | None = None) -> tuple[str, GSD, float]:
-    """(label, GSD, d_f in mm) of the one GSD in a gsd.csv (pick one with method/param if it holds several)."""
+    """(label, GSD, d_f in mm) of the one GSD in a gsd.csv (pick one with method/param if it holds several).
+    GranuflowError naming the file (and line or column) if it is not a gsd.csv, has no rows, holds a
+    value that is not a number, or its GSD is not a distribution: sizes and cum_mass_fraction
+    ascending, ending at 1 (a file cut at a line end)."""
     from granuflow.io.tables import read_csv
 
+    def is_number(text: str) -> bool:
+        try:
+            float(text)
+            return True
+        except ValueError:
+            return False
+
     t = read_csv(path)
+    missing = [c for c in GSD_COLUMNS if c not in t]
+    if missing:
+        raise GranuflowError(f"{path}: not a gsd.csv: no column {', '.join(missing)} (columns: {', '.join(t)})")
     n = len(t["method"])
+    if not n:
+        raise GranuflowError(f"{path}: no rows; a gsd.csv holds one row per size")
+    for c in GSD_COLUMNS[2:]:
+        col = t[c]
+        if col.dtype.kind != "f":  # read_csv keeps a column with any non-number as text
+            k = next(k for k, v in enumerate(col) if not is_number(v))
+            raise GranuflowError(f"{path}, line {k + 2}, column {c}: '{col[k]}' is not a number")
+        # sizes >= 0, inf allowed (a censored class above the top sieve); fractions in [0, 1]
+        bad = np.isnan(col) | (col < 0) | ((col > 1 + 1e-9) if c == "cum_mass_fraction" else False)
+        if bad.any():
+            k = int(np.argmax(bad))
+            allowed = "a fraction in [0, 1]" if c == "cum_mass_fraction" else "a size >= 0 (inf: above the top sieve)"
+            raise GranuflowError(f"{path}, line {k + 2}, column {c}: {col[k]:g} is not {allowed}")
     sel = np.ones(n, bool)
     if method:
         sel &= t["method"] == method
@@ -282,11 +308,23 @@ def read_gsd_csv(path, method: str | None = None, param: str | None = None) -> t
     groups = sorted(set(zip(t["method"][sel], t["param"][sel])))
     if len(groups) != 1:
         raise GranuflowError(f"{path}: holds {len(groups)} GSDs {groups}; choose one with --method/--param")
-    size, s_df = t["size_mm"][sel], t["s_over_df"][sel]
-    pos = size > 0
+    label = f"{groups[0][0]} {groups[0][1]}"
+    line = np.flatnonzero(sel) + 2  # line of each selected row (line 1 is the header)
+    size, s_df, cum = t["size_mm"][sel], t["s_over_df"][sel], t["cum_mass_fraction"][sel]
+    # a distribution, or the step functions, quantiles and distances are silently wrong
+    for values, name, unit in ((size, "sizes", " mm"), (cum, "cum_mass_fraction", "")):
+        down = np.flatnonzero(np.diff(values) < 0)
+        if len(down):
+            k = int(down[0]) + 1
+            raise GranuflowError(f"{path}: {label}: {name} {'are' if name == 'sizes' else 'is'} not ascending at "
+                                 f"line {line[k]} ({values[k]:g}{unit} after {values[k - 1]:g}{unit})")
+    if abs(cum[-1] - 1.0) > 1e-6:
+        raise GranuflowError(f"{path}: {label}: cum_mass_fraction ends at {cum[-1]:g}, not 1 (line {line[-1]}); "
+                             "is the file truncated?")
+    pos = (size > 0) & np.isfinite(size)
     if not pos.any():
         raise GranuflowError(f"{path}: no positive sizes")
-    return f"{groups[0][0]} {groups[0][1]}", GSD(size, t["cum_mass_fraction"][sel]), float(size[pos][0] / s_df[pos][0])
+    return label, GSD(size, cum), float(size[pos][0] / s_df[pos][0])
 
 
 # ---------------------------------------------------------------- comparison

@@ -22,7 +22,14 @@ from granuflow.analysis.bridges import BridgeModel, BridgeNetwork, network_from_
 from granuflow.analysis.granules import Partition, detect
 from granuflow.analysis.gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask, write_gsd
 from granuflow.errors import DumpError
-from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS, AtomDumpReader, Frame, PairDumpReader, state_from_frame
+from granuflow.io.dump import (
+    DEFAULT_PAIR_KEYWORDS,
+    AtomDumpReader,
+    Frame,
+    PairDumpReader,
+    check_pair_positions,
+    state_from_frame,
+)
 from granuflow.io.tables import provenance, write_csv, write_json
 from granuflow.rundir import Manifest, Point, find_run, read_manifest
 from granuflow.state import ParticleState
@@ -110,13 +117,17 @@ def frame_input(target: str | Path, frame: str | int | None = None, pairs: str |
 def load_frame(atoms: str | Path, pairs: str | Path | None = None, frame: int = -1,
                pair_keywords=DEFAULT_PAIR_KEYWORDS, density: float | None = None
                ) -> tuple[ParticleState, Frame | None]:
-    """The atom state of frame ``frame`` and, if a pair dump is given, its frame at the same step."""
+    """The atom state of frame ``frame`` and, if a pair dump is given, its frame at the same step,
+    checked to list the atoms where the atom frame has them (io.dump.check_pair_positions): this
+    is where both files are known, so the error can name them."""
     atom_frame = AtomDumpReader(atoms)[frame]
     if not atom_frame.has("liquid"):
         raise DumpError(f"{atoms}: frame {atom_frame.index} has no liquid column (f_surfaceLiquidContent[0]); "
                         "without it no bridge can form: dump it with the atoms")
     state = state_from_frame(atom_frame, density)
     pair_frame = PairDumpReader(pairs, pair_keywords).frame_at_step(state.timestep) if pairs else None
+    if pair_frame is not None:
+        check_pair_positions(pair_frame, atom_frame)
     return state, pair_frame
 
 

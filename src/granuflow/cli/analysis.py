@@ -162,6 +162,10 @@ def compare(gsd_a, gsd_b, methods, params, plot):
     from granuflow.analysis.gsd import distances, read_gsd_csv
     from granuflow.report.figures import plot_gsd
 
+    for flag, given in (("--method", methods), ("--param", params)):
+        if len(given) > 2:  # a third would be silently ignored
+            raise click.BadParameter(f"--{flag[2:]} is given {len(given)} times; at most once per file (2)",
+                                     param_hint=flag)
     picks = [(methods[k] if k < len(methods) else None, params[k] if k < len(params) else None) for k in range(2)]
     (la, a, d_f), (lb, b, _) = (read_gsd_csv(p, *pick) for p, pick in zip((gsd_a, gsd_b), picks))
     d = distances(a, b)

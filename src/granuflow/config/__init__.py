@@ -26,7 +26,8 @@ from granuflow.resources import schema_path
 
 # ---------------------------------------------------------------- YAML
 class _Loader(yaml.SafeLoader):
-    """SafeLoader that reads 5.7e6 and 1e-5 as floats (YAML 1.1 wants 5.7e+6)."""
+    """SafeLoader that reads 5.7e6 and 1e-5 as floats (YAML 1.1 wants 5.7e+6); read_yaml also
+    refuses a key given twice in one mapping (YAML lets the last win, silently)."""
 
 
 _Loader.add_implicit_resolver(
@@ -36,8 +37,47 @@ _Loader.add_implicit_resolver(
     list("-+0123456789."))
 
 
-def read_yaml(text: str):
-    return yaml.load(text, Loader=_Loader)
+def read_yaml(text: str, source: str = "<string>"):
+    """The YAML document in ``text``; ConfigError naming ``source``, both lines and the key path if a
+    mapping holds a key twice (merge keys ``<<`` may be overridden, as YAML means them to be)."""
+    loader = _Loader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        _refuse_duplicate_keys(node, source)
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
+def _refuse_duplicate_keys(root: yaml.Node, source: str) -> None:
+    """Walk the composed document in order (explicit stack: no recursion limit; aliases once)."""
+    stack, seen_nodes = [(root, ())], set()
+    while stack:
+        node, path = stack.pop()
+        if id(node) in seen_nodes:
+            continue
+        seen_nodes.add(id(node))
+        children = []
+        if isinstance(node, yaml.MappingNode):
+            lines: dict = {}
+            for key, value in node.value:
+                if key.tag == "tag:yaml.org,2002:merge":
+                    continue
+                if not isinstance(key, yaml.ScalarNode):  # a complex key: the constructor refuses it
+                    children.append((value, path + ("?",)))
+                    continue
+                name = key.value
+                ident = (key.tag, name)
+                if ident in lines:
+                    raise ConfigError(f"{source}: {_key(path + (name,))} is given twice, at lines {lines[ident]} "
+                                      f"and {key.start_mark.line + 1}; keep one (YAML would silently use the last)")
+                lines[ident] = key.start_mark.line + 1
+                children.append((value, path + (name,)))
+        elif isinstance(node, yaml.SequenceNode):
+            children = [(item, path + (k,)) for k, item in enumerate(node.value)]
+        stack.extend(reversed(children))
 
 
 # ---------------------------------------------------------------- schema
@@ -360,7 +400,7 @@ def load(path: str | Path) -> Study:
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read config ({exc.strerror})") from None
     try:
-        raw = read_yaml(text)
+        raw = read_yaml(text, source=str(path))
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""

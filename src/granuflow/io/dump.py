@@ -7,9 +7,12 @@ asked, in one vectorised call; particle counts may differ between frames.
 Columns are found by the names in each frame's header, in any order. ``.gz``
 files are decompressed into memory once.
 
-A frame that is truncated or has a line with the wrong number of values raises
-DumpError naming the file, the frame (index and step) and the line, never a
-silently shorter array.
+A frame that is truncated, has a line with the wrong number of values or a value that
+is not a finite number (nan, inf: a blown-up run) raises DumpError naming the file, the
+frame (index and step), the line and the column, never a silently shorter or poisoned
+array. So does a corrupt ``.gz`` stream or a frame index past the last. ``state_from_frame``
+refuses atoms outside a periodic box (beyond the wrap tolerance), and
+``check_pair_positions`` a pair dump whose positions are not the atom dump's.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ import gzip
 import mmap
 import re
 import warnings
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -99,6 +103,9 @@ class Frame:
     box: Box
     columns: list[str]
     data: np.ndarray
+    header: tuple[str, ...] = ()  # the column names as the file spells them (xu, f_surfaceLiquidContent[0])
+    data_offset: int = 0  # byte offset of the first row in the (decompressed) file
+    text: bytes = b""  # the header and the first SAMPLE_ROWS rows as written: the printed precision
 
     def __len__(self) -> int:
         return self.data.shape[0]
@@ -123,6 +130,60 @@ class Frame:
         if idx == list(range(k, k + len(idx))):
             return np.ascontiguousarray(self.data[:, k:k + len(idx)])
         return self.data[:, idx]
+
+    def where(self, row: int | None = None) -> str:
+        """'path: frame k (step s)' and, for a row, ', line n': the prefix of every message about it."""
+        at = f"{self.path}: frame {self.index} (step {self.timestep})"
+        return at if row is None else f"{at}, line {self.line_of(row)}"
+
+    def line_of(self, row: int) -> int:
+        """Line number of a row in the file (error path only: the file is read again to count lines)."""
+        return DumpReader(self.path)._line_no(self.data_offset) + row
+
+    def precision(self, name: str) -> tuple[float, float]:
+        """(relative, absolute) bound on the print rounding of column ``name``: a value v was written
+        within rel * |v| + abs of the number it stands for (see _print_resolution)."""
+        k = self.columns.index(name)
+        rows = [line.split() for line in self.text.split(b"\n")[9:] if line.strip()]
+        return _print_resolution([r[k] for r in rows if len(r) > k])
+
+    def box_precision(self) -> np.ndarray:
+        """Per axis, a bound on how far the printed box length may be from the simulated one.
+        LIGGGHTS prints bounds with %g: 6 significant digits at least, however few it shows."""
+        lines = self.text.split(b"\n")[5:8]
+        out = np.zeros(3)
+        for axis, line in enumerate(lines):
+            tokens = line.split()[:2]
+            rel, _ = _print_resolution(tokens)
+            rel = min(rel, 1e-5) if rel else 1e-5  # 6 digits at least: 0.005 is 0.00500000
+            out[axis] = rel * sum(abs(float(t)) for t in tokens)
+        return out
+
+
+#: Rows of each frame kept as text (Frame.text): enough to see how its values were printed.
+SAMPLE_ROWS = 8
+_NUMBER = re.compile(rb"^[-+]?(\d*)\.?(\d*)(?:[eE]([-+]?\d+))?$")
+
+
+def _print_resolution(tokens) -> tuple[float, float]:
+    """(rel, abs): a bound rel * |v| + abs on the rounding of values printed like ``tokens``.
+
+    %g and %e print a fixed number P of significant digits, so rounding is below 10^(1-P) |v|
+    (P = the most digits any token shows; fewer shown, as for 0.001, only loosens the bound);
+    %f prints a fixed number f of decimals (every token has f and no exponent): abs = 10^-f.
+    Twice the half unit a correctly rounded print is off by, as a margin."""
+    digits, decimals = 0, set()
+    for t in tokens:
+        m = _NUMBER.match(t)
+        if not m:
+            continue
+        whole, frac, exp = m.groups()
+        significant = (whole + frac).lstrip(b"0")
+        digits = max(digits, len(significant))
+        decimals.add(len(frac) if exp is None else None)
+    rel = 10.0 ** (1 - digits) if digits else 0.0
+    fixed = decimals.pop() if len(decimals) == 1 else None
+    return rel, (10.0 ** -fixed if fixed is not None else 0.0)
 
 
 # ---------------------------------------------------------------- the fast table parser
@@ -182,15 +243,18 @@ class DumpReader:
     def _buffer(self):
         if self._buf is None:
             try:
-                if self.path.endswith(".gz"):
-                    with gzip.open(self.path, "rb") as fh:
-                        self._buf = fh.read()
-                else:
-                    with open(self.path, "rb") as fh:
+                with open(self.path, "rb") as fh:
+                    if self.path.endswith(".gz"):
+                        try:
+                            self._buf = gzip.GzipFile(fileobj=fh).read()
+                        except (OSError, EOFError, zlib.error) as exc:  # BadGzipFile is an OSError
+                            raise DumpError(f"{self.path}: corrupt or cut gzip stream ({exc}); re-copy or "
+                                            "re-run the step that wrote it") from None
+                    else:
                         size = fh.seek(0, 2)
                         self._buf = mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) if size else b""
-            except (OSError, EOFError) as exc:
-                raise DumpError(f"{self.path}: cannot read ({exc})") from None
+            except OSError as exc:
+                raise DumpError(f"{self.path}: cannot read ({exc.strerror or exc})") from None
         return self._buf
 
     def _frame_offsets(self) -> list[int]:
@@ -213,8 +277,12 @@ class DumpReader:
 
     def __getitem__(self, k: int) -> Frame:
         offsets = self._frame_offsets()
-        k = range(len(offsets))[k]  # negative indices, IndexError
-        end = offsets[k + 1] if k + 1 < len(offsets) else len(self._buffer())
+        n = len(offsets)
+        if not -n <= k < n:
+            span = "0 or -1" if n == 1 else f"0 to {n - 1}, or -{n} to -1"
+            raise DumpError(f"{self.path}: no frame {k}; it has {n} frame{'s' if n > 1 else ''} ({span})")
+        k = range(n)[k]  # negative indices
+        end = offsets[k + 1] if k + 1 < n else len(self._buffer())
         return self._parse(k, offsets[k], end)
 
     def timesteps(self) -> list[int]:
@@ -275,22 +343,44 @@ class DumpReader:
 
     def _parse(self, k: int, start: int, end: int) -> Frame:
         step, count, box, header_cols, data_start = self._header(k, start)
-        block = self._buffer()[data_start:end]
+        buf = self._buffer()
+        block = buf[data_start:end]
         ncol = len(header_cols)
         data = _fast_table(block, count, ncol) if FAST_PARSER else None
-        if data is not None:
-            return Frame(self.path, k, step, box, self.column_names(header_cols), data)
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")  # numpy may only warn on a bad token; the count check catches it
-                values = np.fromstring(block, sep=" ") if block else np.empty(0)
-        except ValueError:  # numpy 2 raises on a token that is not a number
-            values = np.empty(0)
-        n_lines = block.count(b"\n") + (0 if not block or block.endswith(b"\n") else 1)
-        if values.size != count * ncol or n_lines != count:
-            self._locate_error(k, step, data_start, block, count, ncol)
-        data = values.reshape(count, ncol)
-        return Frame(self.path, k, step, box, self.column_names(header_cols), data)
+        if data is None:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # numpy may only warn on a bad token; the count check catches it
+                    values = np.fromstring(block, sep=" ") if block else np.empty(0)
+            except ValueError:  # numpy 2 raises on a token that is not a number
+                values = np.empty(0)
+            n_lines = block.count(b"\n") + (0 if not block or block.endswith(b"\n") else 1)
+            if values.size != count * ncol or n_lines != count:
+                self._locate_error(k, step, data_start, block, count, ncol)
+            data = values.reshape(count, ncol)
+        # both parsers read nan and inf; a sum is one pass and not finite if any value is not
+        if data.size and not np.isfinite(np.add.reduce(data, axis=None)):
+            self._check_finite(k, step, data_start, block, header_cols, data)
+        sample_end = data_start
+        for _ in range(min(count, SAMPLE_ROWS)):
+            sample_end = buf.find(b"\n", sample_end) + 1 or end
+        return Frame(self.path, k, step, box, self.column_names(header_cols), data, tuple(header_cols),
+                     data_start, bytes(buf[start:sample_end]))
+
+    def _check_finite(self, k, step, data_start, block, header_cols, data):
+        """Error path (or a sum that overflowed): the first row and column holding nan or inf."""
+        bad = ~np.isfinite(data)
+        rows = np.flatnonzero(bad.any(axis=1))
+        if not len(rows):
+            return  # finite values whose sum overflowed
+        row = int(rows[0])
+        col = int(np.argmax(bad[row]))
+        newlines = np.flatnonzero(np.frombuffer(block, np.uint8) == 10)
+        begin = int(newlines[row - 1]) + 1 if row else 0
+        token = bytes(block[begin:block.find(b"\n", begin)]).split()[col].decode("ascii", "replace")
+        raise DumpError(f"{self.path}: frame {k} (step {step}), line {self._line_no(data_start + begin)}, column "
+                        f"{col + 1} ({header_cols[col]}): '{token}' is not a finite number; this frame cannot be "
+                        "analysed (did the run blow up? see its log)")
 
     def _locate_error(self, k, step, data_start, block, count, ncol):
         """Slow path, only on a bad frame: find the first line that breaks the table."""
@@ -362,7 +452,8 @@ def open_dump(path: str | Path, format: str | None = None, **kwargs) -> DumpRead
 # ---------------------------------------------------------------- frame -> state
 def state_from_frame(frame: Frame, density: float | None = None) -> ParticleState:
     """ParticleState from an atom frame. Missing v/omega/liquid are zero; a missing mass
-    needs ``density`` (kg/m^3); ``diameter`` stands in for ``radius``."""
+    needs ``density`` (kg/m^3); ``diameter`` stands in for ``radius``. Atoms outside a periodic
+    side of the box by more than WRAP_TOLERANCE x the largest radius are a DumpError."""
     n = len(frame)
 
     def optional(names):
@@ -381,6 +472,7 @@ def state_from_frame(frame: Frame, density: float | None = None) -> ParticleStat
     else:
         raise DumpError(f"{frame.path}: frame {frame.index} has no 'mass' column; pass a density")
     x = frame.columns3(("x", "y", "z"))
+    _check_in_box(frame, x, radius)
     return ParticleState(
         id=frame.column("id").astype(np.int64),
         type=frame.column("type").astype(np.int64) if frame.has("type") else np.ones(n, np.int64),
@@ -390,9 +482,115 @@ def state_from_frame(frame: Frame, density: float | None = None) -> ParticleStat
         box=frame.box, timestep=frame.timestep)
 
 
+#: How far an atom may lie outside a periodic face, as a fraction of the frame's largest radius.
+#: LIGGGHTS wraps atoms into a periodic box only when it re-neighbours, which it does once an
+#: atom has moved half the skin (neigh_modify check yes): an atom written between two
+#: re-neighbourings is up to half a skin outside. Half the largest radius allows skins up to
+#: that radius (the study's, 0.25 mm, is a quarter of the seeds' radius). Farther out, the box
+#: bounds are not the frame's (a hand-edited or mixed-up header): the minimum image, the
+#: periodic unwrap and so the bridges and granules would be silently wrong. A box that is too
+#: large, or too small by less than this, cannot be told from the atoms.
+WRAP_TOLERANCE = 0.5
+
+
+def _check_in_box(frame: Frame, x: np.ndarray, radius: np.ndarray) -> None:
+    """DumpError naming the farthest atom (id, axis, line) if atoms lie outside a periodic side of the
+    box by more than WRAP_TOLERANCE x the largest radius. Unwrapped coordinates (xu, yu, zu) may lie
+    anywhere, and non-periodic sides are not checked: no analysis uses their bounds."""
+    box = frame.box
+    if not len(x) or not box.periodic_mask.any():
+        return
+    tol = WRAP_TOLERANCE * float(radius.max())
+    for axis in np.flatnonzero(box.periodic_mask):
+        name = "xyz"[axis]
+        k = frame.columns.index(name)
+        if frame.header and frame.header[k] == f"{name}u":
+            continue
+        c = x[:, axis]
+        lo, hi = box.lo[axis], box.hi[axis]
+        if c.min() >= lo - tol and c.max() <= hi + tol:  # two reductions: the common case
+            continue
+        beyond = np.maximum(lo - c, c - hi)
+        row = int(np.argmax(beyond))
+        n_out = int(np.count_nonzero(beyond > tol))
+        raise DumpError(
+            f"{frame.where(row)}: atom id {int(frame.column('id')[row])} has {name} = {c[row]:.6g} m, outside the "
+            f"periodic {name} bounds [{lo:g}, {hi:g}] by {beyond[row]:.3g} m (allowed: {tol:.3g} m, half the "
+            f"largest radius, for atoms LIGGGHTS has not yet wrapped); {n_out} atom{'s' if n_out > 1 else ''} "
+            "that far out: the box bounds are not this frame's")
+
+
 def read_state(path: str | Path, frame: int = -1, density: float | None = None) -> ParticleState:
     """The particle state in frame ``frame`` (default: last) of an atom dump."""
     return state_from_frame(AtomDumpReader(path)[frame], density)
+
+
+# ---------------------------------------------------------------- pair frame vs atom frame
+_PAIR_POSITIONS = (("id_i", ("x_i", "y_i", "z_i")), ("id_j", ("x_j", "y_j", "z_j")))
+
+
+def check_pair_positions(pairs: Frame, atoms: Frame) -> None:
+    """DumpError naming both files unless the positions a pair frame lists (its ``pos`` columns) are
+    those the atom frame gives the atoms of the same ids: a pair dump of another run at the same
+    step would otherwise be accepted. Allowed per axis: the print rounding of both files
+    (Frame.precision) at the axis's largest coordinate and, on periodic axes, whole box lengths
+    (a periodic image), each off by the printed box length's rounding. Without id and pos
+    columns there is nothing to compare, and no check. Vectorised: one id lookup per side and
+    a few passes per coordinate column."""
+    if len(pairs) == 0 or not all(pairs.has(c) for side in _PAIR_POSITIONS for c in (side[0], *side[1])):
+        return
+    ids = atoms.column("id").astype(np.int64)
+    top = int(ids.max(initial=0))
+    dense = 0 <= int(ids.min(initial=0)) and top <= 4 * len(ids) + 1024
+    if dense:  # LIGGGHTS numbers atoms 1..N: a table id -> row is one gather per lookup
+        table = np.full(top + 2, -1, np.int64)
+        table[ids] = np.arange(len(ids))
+    else:
+        order = np.argsort(ids, kind="stable")
+        sorted_ids = ids[order]
+    x = atoms.columns3(("x", "y", "z"))
+    atom_prec = [atoms.precision(c) for c in ("x", "y", "z")]
+    box_prec = atoms.box_precision()
+    length = atoms.box.length
+    # per axis, two reductions (abs(x).max(axis=0) is 5x slower)
+    scale = np.array([max(-x[:, a].min(initial=0.0), x[:, a].max(initial=0.0)) for a in range(3)])
+    suffix = "the pair dump is not from the run of the atom dump"
+    for id_col, cols in _PAIR_POSITIONS:
+        pid = pairs.column(id_col).round().astype(np.int64)
+        if dense:
+            inside = 0 <= pid.min() and pid.max() <= top
+            rows = table.take(pid if inside else np.clip(pid, -1, top + 1))
+            missing = rows < 0 if rows.min() < 0 else None  # no mask in the common case
+        else:  # ids sparse (dense holds for no atoms at all)
+            pos = np.clip(np.searchsorted(sorted_ids, pid), 0, len(ids) - 1)
+            rows = order[pos]
+            missing = sorted_ids[pos] != pid
+        if missing is not None and missing.any():
+            e = int(np.argmax(missing))
+            raise DumpError(f"{pairs.where(e)}: atom id {pid[e]} is not in {atoms.path} frame {atoms.index} "
+                            f"(step {atoms.timestep}): {suffix}")
+        xa = x.take(rows, axis=0)  # one gather of whole rows: a third of the cache misses of three
+        for axis, col in enumerate(cols):
+            vp = pairs.column(col)
+            d = vp - xa[:, axis]
+            (rel_p, abs_p), (rel_a, abs_a) = pairs.precision(col), atom_prec[axis]
+            tol = (abs_p + abs_a + (rel_p + rel_a) * scale[axis]) * (1 + 1e-9)
+            if max(-d.min(), d.max()) <= tol:  # the common case: two reductions, no temporary
+                continue
+            off = np.abs(d)
+            if atoms.box.periodic[axis]:  # periodic images, with the rounding of the printed box length
+                images = np.round(d / length[axis])
+                d -= images * length[axis]
+                off = np.abs(d)
+                tol = tol + np.abs(images) * (box_prec[axis] + rel_p * length[axis])
+            bad = off > tol
+            if bad.any():
+                e = int(np.argmax(bad))
+                va = xa[e, axis]
+                raise DumpError(
+                    f"{pairs.where(e)}: {col} = {vp[e]:.10g} m of atom id {pid[e]} is {off[e]:.3g} m from its "
+                    f"position in {atoms.path} frame {atoms.index} ({va:.10g} m), beyond the printed precision "
+                    f"({np.broadcast_to(tol, off.shape)[e]:.2g} m): {suffix}")
 
 
 # ---------------------------------------------------------------- writing (tests, benchmark)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from granuflow import __version__
+from granuflow.errors import TableError
 from granuflow.rundir import sha256
 
 FLOAT_FORMAT = "{:.9g}"  # 9 significant digits: ample for forces and sizes
@@ -25,7 +26,7 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
     One str.format per row over Python lists: ~3x faster than np.savetxt."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    arrays = [np.asarray(v) for v in columns.values()]
+    arrays = [_quoted(np.asarray(v)) for v in columns.values()]
     row = ",".join("{:d}" if a.dtype.kind in "iub" else "{}" if a.dtype.kind in "US" else FLOAT_FORMAT
                    for a in arrays)
     if arrays and len(arrays[0]) and all(a.dtype.kind in "ib" or (a.dtype.kind == "u" and a.itemsize < 8)
@@ -44,6 +45,20 @@ def write_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Path:
                 fh.write("\n".join(map(row.format, *lists)))
             fh.write("\n")
     return path
+
+
+def _quoted(a: np.ndarray) -> np.ndarray:
+    """Text with a comma, quote or line break quoted as CSV wants it (a log line in bench tables);
+    other columns unchanged."""
+    if a.dtype.kind not in "US" or not len(a):
+        return a
+    text = a.astype(str)
+    bad = (np.char.find(text, ",") >= 0) | (np.char.find(text, '"') >= 0) | (np.char.find(text, "\n") >= 0)
+    if not bad.any():
+        return a
+    text = text.astype(object)
+    text[bad] = ['"' + v.replace('"', '""') + '"' for v in text[bad]]
+    return text.astype(str)
 
 
 #: Long tables format each distinct float once (granules.csv: most granules are singlets).
@@ -112,12 +127,37 @@ def _int_rows(arrays) -> bytes:
 
 
 def read_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """Columns of a small CSV; numeric columns become float arrays."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
+    """Columns of a small CSV; numeric columns become float arrays, others text. Blank lines at the
+    end are ignored. TableError naming the file (and line) if it cannot be read, is empty, names a
+    column twice or has a row with another number of values than the header (a cut file)."""
+    try:
+        with open(path, newline="") as fh:
+            reader = csv.reader(fh)
+            rows, lines = [], []
+            for row in reader:
+                rows.append(row)
+                lines.append(reader.line_num)
+    except OSError as exc:
+        raise TableError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise TableError(f"{path}: not a text CSV ({exc.reason} at byte {exc.start})") from None
+    except csv.Error as exc:
+        raise TableError(f"{path}, line {reader.line_num}: {exc}") from None
+    while rows and not rows[-1]:
+        rows.pop()
     if not rows:
-        raise ValueError(f"{path}: empty CSV")
+        raise TableError(f"{path}: empty file; expected a header line")
     header, body = rows[0], rows[1:]
+    seen = set()
+    for name in header:
+        if name in seen:
+            raise TableError(f"{path}, line {lines[0]}: column '{name}' appears twice")
+        seen.add(name)
+    ragged = [k for k, r in enumerate(body) if len(r) != len(header)]
+    if ragged:
+        k = ragged[0]
+        raise TableError(f"{path}, line {lines[k + 1]}: {len(body[k])} value(s), the header (line {lines[0]}) "
+                         f"names {len(header)}")
     out = {}
     for k, name in enumerate(header):
         values = [r[k] for r in body]

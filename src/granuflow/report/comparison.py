@@ -50,7 +50,8 @@ class Curve:
 
 
 def read_curve(gsd_csv: str | Path) -> Curve:
-    """A gsd.csv and its record; GranuflowError naming the file if the record is missing or incomplete."""
+    """A gsd.csv and its record; GranuflowError naming the file (and key) if the record is missing, not
+    JSON, incomplete or holds a value of the wrong type, or the gsd.csv is not a distribution."""
     gsd_csv = Path(gsd_csv)
     rec_path = gsd_csv.with_suffix(".json")
     try:
@@ -59,16 +60,39 @@ def read_curve(gsd_csv: str | Path) -> Curve:
         raise GranuflowError(f"{gsd_csv}: no record {rec_path.name} beside it; re-run the step that wrote it "
                              "(granuflow granules / sieve)") from None
     except json.JSONDecodeError as exc:
-        raise GranuflowError(f"{rec_path}: not valid JSON ({exc.msg})") from None
+        raise GranuflowError(f"{rec_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise GranuflowError(f"{rec_path}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
+    redo = "re-run the step that wrote it"
+    if not isinstance(rec, dict):
+        raise GranuflowError(f"{rec_path}: not a record (a JSON object); {redo}")
     missing = [k for k in RECORD_KEYS if rec.get(k) is None]
     if missing:
         raise GranuflowError(f"{rec_path}: the record has no {', '.join(missing)}; only GSDs of granuflow runs "
                              "can be compared across a sweep")
-    _, gsd, _ = read_gsd_csv(gsd_csv, rec["method"], rec["param"])
     point = rec["point"]
-    return Curve(rec["method"], rec["param"], rec["frame"], float(point["fill"]), float(point["liquid"]), gsd,
-                 float(rec["fine_diameter_mm"]), tuple(rec["sieve_series_mm"]),
-                 float(rec.get("spanning_mass_fraction", float("nan"))), str(gsd_csv))
+    if not isinstance(point, dict):
+        raise GranuflowError(f"{rec_path}: point = {point!r} is not a mapping of fill and liquid; {redo}")
+
+    def number(value, key):
+        """float(value), or an error naming the record and the key (a value json would take: no bool)."""
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            return float(value)
+        raise GranuflowError(f"{rec_path}: {key} = {value!r} is not a number; {redo}")
+
+    for key in ("fill", "liquid"):
+        if point.get(key) is None:
+            raise GranuflowError(f"{rec_path}: point has no {key}; {redo}")
+    fill, liquid = number(point["fill"], "point.fill"), number(point["liquid"], "point.liquid")
+    series = rec["sieve_series_mm"]
+    if not isinstance(series, list):
+        raise GranuflowError(f"{rec_path}: sieve_series_mm = {series!r} is not a list of apertures; {redo}")
+    series = tuple(number(a, f"sieve_series_mm[{k}]") for k, a in enumerate(series))
+    spanning = rec.get("spanning_mass_fraction")
+    _, gsd, _ = read_gsd_csv(gsd_csv, rec["method"], rec["param"])
+    return Curve(rec["method"], rec["param"], rec["frame"], fill, liquid, gsd,
+                 number(rec["fine_diameter_mm"], "fine_diameter_mm"), series,
+                 float("nan") if spanning is None else number(spanning, "spanning_mass_fraction"), str(gsd_csv))
 
 
 def collect(inputs) -> list[Curve]:
