@@ -160,7 +160,8 @@ def analyse(run_dir: str | Path) -> SettleResult:
     inp = fm.granules
     record = {"run": str(run_dir), "scene": "settle", "backend": manifest.backend,
               "point": {"fill": manifest.point.fill, "liquid": manifest.point.liquid},
-              "frame": f"step {fm.step}", "timestep": fm.step, "config_hash": manifest.config.hash,
+              # the granulated (final) state, as the sieve measures it; when it was measured: "measurement"
+              "frame": "final", "timestep": fm.step, "config_hash": manifest.config.hash,
               "sieve_series_mm": list(manifest.sieve_series_mm),
               "granules": "bridge-network components (every active bridge)",
               "measurement": {"time_s": fm.time, "step": fm.step, "atoms": str(fm.atoms.relative_to(run_dir)),

@@ -51,8 +51,9 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         ax.plot(x, cum[finite], markers[k % len(markers)], ms=3.5, color=line.get_color())
         if len(x) and not np.isfinite(size[keep]).all():  # censored above the top sieve
             ax.annotate(f"{1 - cum[finite][-1]:.0%} > {size[finite][-1]:g} mm", xy=(x[-1], cum[finite][-1]),
-                        xytext=(x[-1] * 1.08 + 0.3, cum[finite][-1]), fontsize=7, color=line.get_color(),
-                        va="center", arrowprops={"arrowstyle": "<-", "color": line.get_color()})
+                        xytext=(x[-1] * 1.1 + 0.3, min(cum[finite][-1] + 0.08, 0.97)), fontsize=7,
+                        color=line.get_color(), va="center",
+                        arrowprops={"arrowstyle": "<-", "color": line.get_color()})
         right = max(right, x.max(initial=0.0))
     ax.set_xlabel(r"scaled granule size $s/d_f$")
     ax.set_ylabel("cumulative mass fraction")
@@ -66,7 +67,7 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         top.set_xticklabels([f"{s:g}" for s in ticks])
         top.set_xlabel("sieve aperture [mm]", fontsize=8)
         top.tick_params(labelsize=7)
-    ax.legend(fontsize=7, frameon=False, loc="lower right")
+    ax.legend(fontsize=6.5, framealpha=0.85, loc="best")
 
 
 def _spread(ticks, span: float, min_gap: float = 0.06) -> list[float]:
