@@ -90,7 +90,7 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
 @click.option("--liquid", type=float, required=True, help="Liquid content L on the seeds.")
 @click.option("--fractions", default="0.05,0.1,0.16,0.3,0.5,0.65", show_default=True,
               help="Timesteps to try, as fractions of the fines' Rayleigh time (the smallest is the reference).")
-@click.option("--np", "np", type=int, default=1,
+@click.option("--np", "np", type=click.IntRange(min=1), default=1,
               help="MPI ranks per run (the reference runs once more on another count, see above).")
 @click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), required=True,
               help="Where the decks and runs go.")

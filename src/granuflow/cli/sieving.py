@@ -46,7 +46,7 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
 @click.option("--seeds", default="1,2",
               help="Comma-separated seeds (>= 2; bed offsets in the cell) for the run-to-run scatter.")
 @click.option("--time-limit", type=float, default=None, help="Override sieve.time_limit [s].")
-@click.option("--np", "np", type=int, default=None, help="MPI ranks (default: engine.np of the config).")
+@click.option("--np", "np", type=click.IntRange(min=1), default=None, help="MPI ranks (default: engine.np of the config).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
               help="Markdown table to write (numbers also as JSON beside it).")
 def bench_sieve(config, source, fill, liquid, workdir, seeds, time_limit, np, out):
