@@ -86,6 +86,20 @@ class SettleResult:
 
 
 def _frames(run_dir: Path, manifest) -> list[tuple[int, float, Path, Path | None]]:
+    if manifest.backend == "cfdem":  # a case run elsewhere: the declared frames it wrote
+        from granuflow.analysis.over_time import _first_step
+
+        out = []
+        for f in manifest.run.frames.values():
+            atoms, pairs = run_dir / f["atoms"], run_dir / f["pairs"] if f["pairs"] else None
+            if atoms.exists():
+                step = _first_step(atoms)
+                out.append((step, step * manifest.run.timestep, atoms, pairs if pairs and pairs.exists() else None))
+        if not out:
+            raise DeckError(f"{run_dir}: the CFDEM case wrote no settling frame yet ({next(iter(manifest.run.frames.values()))['atoms']}, "
+                            "...); run it with Allrun.sh where CFDEM is installed")
+        t0 = min(o[1] for o in out)
+        return sorted((s, time - t0, a, p) for s, time, a, p in out)
     index = run_dir / manifest.info["measurement"]["frames_index"]
     t = read_csv(index)
     out = []
@@ -128,14 +142,15 @@ def analyse(run_dir: str | Path) -> SettleResult:
     manifest = read_manifest(run_dir)
     if manifest.scene != "settle":
         raise DeckError(f"{run_dir} is a '{manifest.scene}' run; `granuflow settle` needs a settle run")
-    if manifest.backend != "liggghts":
-        raise DeckError(f"{run_dir} is a settle run of backend '{manifest.backend}'; `granuflow settle` reads the "
-                        "liggghts backend's runs (frames in post/frames.csv)")
-    done = read_completion(run_dir)
-    if done.end_reason not in ("floor", "time_limit"):
-        raise EngineError(f"{run_dir}: the completion record has end reason {done.end_reason!r}, not floor or "
-                          f"time_limit: the settle run did not finish; run it again with `granuflow run --force {run_dir}`")
-    meas = manifest.info["measurement"]
+    if manifest.backend == "cfdem":
+        done, meas, fluid = _cfdem_case(manifest)
+    else:
+        done = read_completion(run_dir)
+        if done.end_reason not in ("floor", "time_limit"):
+            raise EngineError(f"{run_dir}: the completion record has end reason {done.end_reason!r}, not floor or "
+                              f"time_limit: the settle run did not finish; run it again with `granuflow run --force "
+                              f"{run_dir}`")
+        meas, fluid = manifest.info["measurement"], manifest.info["fluid"]
     clearance = float(meas["floor_clearance"])
     frames = []
     for step, time, atoms, pairs in _frames(run_dir, manifest):
@@ -156,7 +171,7 @@ def analyse(run_dir: str | Path) -> SettleResult:
         why = (f"no granule reached the floor by the end (t = {done.end_time:.4g} s): the last frame; the GSD may "
                "still change (a taller column or a longer settle.end_time measures it before the floor)")
     fm = frames[measured]
-    kin = kinematics(fm.granules, frames[0].granules, fm.time, manifest.info["fluid"])
+    kin = kinematics(fm.granules, frames[0].granules, fm.time, fluid)
     inp = fm.granules
     record = {"run": str(run_dir), "scene": "settle", "backend": manifest.backend,
               "point": {"fill": manifest.point.fill, "liquid": manifest.point.liquid},
@@ -167,8 +182,8 @@ def analyse(run_dir: str | Path) -> SettleResult:
               "measurement": {"time_s": fm.time, "step": fm.step, "atoms": str(fm.atoms.relative_to(run_dir)),
                               "reason": reason, "criterion": meas["criterion"], "why": why},
               "end_reason": done.end_reason, "end_time_s": done.end_time,
-              "drag_law": manifest.info["fluid"]["law"], "grid_cells": manifest.info["grid"]["cells"],
-              "coupling_interval_steps": manifest.info["coupling"]["interval_steps"],
+              "drag_law": fluid["law"], "grid_cells": manifest.info.get("grid", {}).get("cells"),
+              "coupling_interval_steps": manifest.info.get("coupling", {}).get("interval_steps"),
               "n_granules": len(inp.table), "limitation": manifest.info.get("limitation")}
     return SettleResult(run_dir, frames, measured, reason, done.end_reason, float(done.end_time), kin, record,
                         param=manifest.backend)
@@ -232,3 +247,27 @@ def speed_ratio(result: SettleResult) -> float:
         return math.nan
     return float(np.average(v[multi], weights=t.mass[multi]) / np.average(v[single], weights=t.mass[single]))
 
+
+
+@dataclass(frozen=True)
+class _CaseEnd:
+    """How a CFDEM case ended, as far as its frames tell (it has no completion record of ours)."""
+
+    end_reason: str
+    end_time: float
+
+
+def _cfdem_case(manifest):
+    """What the analysis of a CFDEM case needs from its manifest (the settle keys it was rendered with):
+    its end (the last frame written), the floor criterion and the fluid for the solid-sphere reference."""
+    from granuflow.scenes.settle_liggghts import DRAG_MODELS
+
+    values = manifest.config.values
+    cfg = values["settle"]
+    d_max = float(max(values["particles"]["seeds"]["diameter"], values["particles"]["fines"]["diameter"]))
+    meas = {"floor_clearance": d_max, "criterion": "the last frame before the lowest particle surface comes within "
+            "one largest diameter of the floor; the last frame if none does"}
+    # the reference speed of a solid sphere: the case's drag law where this package has it, else Di Felice
+    fluid = {"law": DRAG_MODELS.get(cfg["drag_model"], "difelice"), "density": cfg["water_density"],
+             "viscosity": cfg["water_viscosity"]}
+    return _CaseEnd("frames_found", float(cfg["end_time"])), meas, fluid

@@ -20,7 +20,7 @@ def cli(verbose: bool) -> None:
 
 
 def _register() -> None:
-    from granuflow.cli import analysis, cfdem, engine, report, settling, sieving  # noqa: F401  (each module adds its verbs to `cli`)
+    from granuflow.cli import analysis, bench_planted, cfdem, engine, report, settling, sieving  # noqa: F401  (each module adds its verbs to `cli`)
 
 
 def main(argv: list[str] | None = None) -> int:
