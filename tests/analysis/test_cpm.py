@@ -59,3 +59,17 @@ def test_cpm_on_a_run_in_units_of_the_contact_capillary_force(granulate_run, tmp
     scale = s["results"]["weight_scale_N"]
     assert scale == pytest.approx(2 * np.pi * 0.25e-3 * 0.073)  # smoke fines: 1 mm, theta 0
     assert json.loads((tmp_path / "c/gsd.json").read_text())["param"] == "cpm=0.05"
+
+
+@pytest.mark.engine
+def test_edge_weight_choice(granulate_run, tmp_path):
+    from granuflow.cli import main
+
+    for weight in ("pair", "unit"):
+        assert main(["granules", str(granulate_run), "--method", "component", "--param", "0.6", "--weight", weight,
+                     "--no-plot", "--out", str(tmp_path / weight)]) == 0
+        s = json.loads((tmp_path / weight / "summary.json").read_text())
+        assert s["parameters"]["edge_weight"] == weight
+    # unit weights have ties everywhere: the weakest 60 % are the first 60 % of bridges; a different partition
+    a = (tmp_path / "pair/labels.csv").read_text()
+    assert a != (tmp_path / "unit/labels.csv").read_text()

@@ -12,7 +12,8 @@ rule detect_granules:
         n_seeds=ANALYSIS["leiden_seeds"],
         backend=ANALYSIS["leiden_backend"],
         iterations=ANALYSIS["leiden_iterations"],
+        weight=ANALYSIS["edge_weight"],
     shell:
         "granuflow granules $(dirname {input.run}) --frame {wildcards.frame} --method {wildcards.method}"
         " --param {wildcards.param} --seed {params.seed} --n-seeds {params.n_seeds} --backend {params.backend}"
-        " --iterations {params.iterations} --vtk --out $(dirname {output.gsd}) > {log} 2>&1"
+        " --iterations {params.iterations} --weight {params.weight} --vtk --out $(dirname {output.gsd}) > {log} 2>&1"

@@ -304,6 +304,15 @@ properties:
         allowed: "auto \\| -1 \\| >= 1"
         default: auto
         unit: "-"
+      edge_weight:
+        description: >
+          Edge weight of the bridge graph for component and Leiden detection: `bridge` =
+          |F_cap + F_visc| (the study's), `pair` = |F| of the pair dump (contact + bridge), `capillary`
+          = |F_cap|, `unit` = 1 per bridge. On beds of known granules (`granuflow bench planted`,
+          docs/bench/planted.md) `bridge` and `capillary` scored alike and `pair` worse.
+        enum: [bridge, pair, capillary, unit]
+        default: bridge
+        unit: "-"
 
   engine:
     description: How LIGGGHTS is launched.

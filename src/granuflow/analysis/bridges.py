@@ -14,6 +14,7 @@ force is the total (contact + bridge) only.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -328,3 +329,59 @@ def network_from_state(state: ParticleState, model: BridgeModel, pairs: Frame | 
         return bridge_network(state, *pairs_from_state(state, model), model)
     i, j, gap = pairs_from_dump(pairs, state)
     return bridge_network(state, i, j, model, gap)
+
+
+# ---------------------------------------------------------------- edge weights
+#: Edge weights a granule method can use (``edge_weight``):
+#: bridge   |F_cap + F_visc| recomputed from the state (BridgeNetwork.f_bridge; the study's);
+#: pair     |F| of the pair from the pair dump (fx fy fz: Hertz contact + tangential + bridge);
+#: capillary  |F_cap| only;
+#: unit     1 per bridge (a control: what the graph alone says).
+EDGE_WEIGHTS = ("bridge", "pair", "capillary", "unit")
+
+
+def edge_weight(net: BridgeNetwork, kind: str = "bridge", pairs=None, state: ParticleState | None = None
+                ) -> np.ndarray:
+    """One weight [N] per bridge of ``net`` (``kind`` of EDGE_WEIGHTS). ``pair`` needs the pair frame
+    (``pairs``, io.dump Frame with id_i id_j fx fy fz) and the state whose rows ``net`` indexes."""
+    if kind == "bridge":
+        return np.asarray(net.f_bridge, float)
+    if kind == "capillary":
+        return np.abs(np.asarray(net.f_cap, float))
+    if kind == "unit":
+        return np.ones(len(net))
+    if kind != "pair":
+        raise ConfigError(f"edge weight '{kind}' unknown; use one of {', '.join(EDGE_WEIGHTS)}")
+    if pairs is None or state is None:
+        raise ConfigError("edge weight 'pair' is the pair dump's total force: it needs the pair dump (--pairs)")
+    id_i, id_j = (pairs.column(c).round().astype(np.int64) for c in ("id_i", "id_j"))
+    force = np.linalg.norm(pairs.columns3(("fx", "fy", "fz")), axis=1)
+    a, b, f = canonical_pairs(state.rows_of(id_i), state.rows_of(id_j), force)
+    n = max(net.n_particles, 1)
+    listed = a * n + b
+    wanted = np.minimum(net.i, net.j).astype(np.int64) * n + np.maximum(net.i, net.j)
+    pos = np.clip(np.searchsorted(listed, wanted), 0, max(len(listed) - 1, 0))
+    found = listed[pos] == wanted if len(listed) else np.zeros(len(wanted), bool)
+    if not found.all():
+        k = int(np.flatnonzero(~found)[0])
+        raise DumpError(f"{(~found).sum()} of {len(net)} bridges are not in the pair dump (first: ids "
+                        f"{net.id_i[k]}-{net.id_j[k]}): the pair dump is of another frame or run")
+    return f[pos]
+
+
+@dataclass
+class WeightedNetwork(BridgeNetwork):
+    """A bridge network whose ``weight`` (what components and Leiden use) is another edge weight."""
+
+    edge_weights: np.ndarray | None = None
+    weight_kind: str = "bridge"
+
+    @property
+    def weight(self) -> np.ndarray:
+        return self.f_bridge if self.edge_weights is None else self.edge_weights
+
+
+def with_weight(net: BridgeNetwork, kind: str = "bridge", pairs=None, state=None) -> WeightedNetwork:
+    """``net`` with ``weight`` = edge_weight(net, kind, pairs, state); the bridge columns are kept."""
+    fields = {f.name: getattr(net, f.name) for f in dataclasses.fields(BridgeNetwork)}
+    return WeightedNetwork(**fields, edge_weights=edge_weight(net, kind, pairs, state), weight_kind=kind)

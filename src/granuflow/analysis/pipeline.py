@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from granuflow import physics
-from granuflow.analysis.bridges import BridgeModel, BridgeNetwork, network_from_state
+from granuflow.analysis.bridges import BridgeModel, BridgeNetwork, network_from_state, with_weight
 from granuflow.analysis.granules import Partition, detect
 from granuflow.analysis.gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask, write_gsd
 from granuflow.errors import DumpError
@@ -195,6 +195,8 @@ class GranuleResult:
 def find_granules(state: ParticleState, net: BridgeNetwork, method: str, inp: FrameInput,
                   **detect_args) -> GranuleResult:
     """Granules by ``method`` (see granules.detect), their table, and d_f."""
+    if detect_args.get("objective") == "cpm" and getattr(net, "weight_kind", "bridge") == "unit":
+        detect_args = {**detect_args, "weight_scale": 1.0}  # a bridge count per particle pair
     if detect_args.get("objective") == "cpm" and "weight_scale" not in detect_args:
         # CPM's resolution in physical terms: a bridge weight per particle pair, in units of two
         # fines' contact capillary force (the strongest bridge two fines can hold)
@@ -227,11 +229,13 @@ def write_granules(result: GranuleResult, out: str | Path, inp: FrameInput, para
     return files
 
 
-def load_network(inp: FrameInput, pair_keywords=DEFAULT_PAIR_KEYWORDS, density=None
+def load_network(inp: FrameInput, pair_keywords=DEFAULT_PAIR_KEYWORDS, density=None, weight: str = "bridge"
                  ) -> tuple[ParticleState, BridgeNetwork]:
-    """The state of one frame and its bridge network (pairs from the pair dump if given, else KD-tree)."""
+    """The state of one frame and its bridge network (pairs from the pair dump if given, else KD-tree),
+    weighted by ``weight`` (bridges.EDGE_WEIGHTS; bridge = the study's |F_cap + F_visc|)."""
     state, pair_frame = load_frame(inp.atoms, inp.pairs, inp.frame, pair_keywords, density)
-    return state, network_from_state(state, inp.model, pair_frame)
+    net = network_from_state(state, inp.model, pair_frame)
+    return state, net if weight == "bridge" else with_weight(net, weight, pair_frame, state)
 
 
 def analyse(inp: FrameInput, *, method="leiden", pair_keywords=DEFAULT_PAIR_KEYWORDS, **detect_args) -> GranuleResult:

@@ -86,6 +86,9 @@ def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_
 @click.option("--seed", type=int, default=0, help="leiden: random seed (first of --n-seeds).")
 @click.option("--n-seeds", type=int, default=1, help="leiden: seeds to run; >1 gives a consensus + NMI.")
 @click.option("--backend", type=click.Choice(["igraph", "leidenalg"]), default="igraph", help="leiden implementation.")
+@click.option("--weight", type=click.Choice(["bridge", "pair", "capillary", "unit"]), default="bridge",
+              help="Edge weight: bridge |F_cap + F_visc| (the study's), pair (|F| of the pair dump: contact + bridge; "
+                   "needs pairs), capillary |F_cap|, unit (1 per bridge). docs/bench/planted.md compares them.")
 @click.option("--objective", type=click.Choice(["modularity", "cpm"]), default="modularity",
               help="leiden: modularity (the study's) or the constant Potts model (resolution-limit-free; "
                    "--param is then a bridge weight per particle pair in units of two fines' contact capillary "
@@ -103,7 +106,7 @@ def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_
 @click.option("--vtk/--no-vtk", default=False, help="Write granules.vtk (particles coloured by granule).")
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Output directory.")
 def granules(target, frame, pairs, pair_keywords, density, model_overrides, method, param, zeta, resolution, seed,
-             n_seeds, backend, objective, iterations, seed_type, fine_diameter, frames, plot, vtk, out):
+             n_seeds, backend, weight, objective, iterations, seed_type, fine_diameter, frames, plot, vtk, out):
     """Granules of one frame of a run directory (RUN --frame final) or of an atom dump: labels.csv,
     granules.csv, gsd.csv (+ its record gsd.json), gsd_sieve.csv, summary.json (+ gsd.png, granules.vtk) in OUT."""
     from granuflow.analysis.pipeline import find_granules, frame_input, load_network, write_granules
@@ -133,9 +136,10 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
                    f"revolutions -> {files['summary']}")
         return
     inp = frame_input(target, frame, pairs, model_overrides, seed_type, fine_diameter)
-    state, net = load_network(inp, pair_keywords, density)
+    state, net = load_network(inp, pair_keywords, density, weight)
     result = find_granules(state, net, method, inp, **args)
-    params = {"method": method, **args, "frame": inp.frame_name or inp.frame, "seed_type": inp.seed_type,
+    params = {"method": method, **args, "edge_weight": weight, "frame": inp.frame_name or inp.frame,
+              "seed_type": inp.seed_type,
               "bridge_model": inp.model.as_dict(), "pair_source": "pair dump" if inp.pairs else "kd-tree"}
     write_granules(result, out, inp, params)
     if plot:
