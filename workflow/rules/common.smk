@@ -2,6 +2,7 @@
 # Rules call the granuflow CLI with files; what re-runs a rule is the hash of the config keys
 # its scene reads (granuflow.scenes: Scene.reads), so a change of drum.rpm re-runs no fill.
 import os
+import sys
 
 from granuflow import config as gf_config
 from granuflow.scenes import registry
@@ -17,8 +18,8 @@ os.environ["GRANUFLOW_CONFIG"] = os.path.abspath(CONFIG_PATH)
 RESULTS = f"results/{STUDY['name']}"
 LOGS = f"logs/{STUDY['name']}"
 NP = STUDY["engine"]["np"]
-# The SLURM profile passes --config launcher=srun: mpirun fails inside the plugin's jobs.
-LAUNCHER = config.get("launcher") or STUDY["engine"]["launcher"]
+# engine.launcher as configured (README: mpirun locally, srun under SLURM); nothing overrides it.
+LAUNCHER = STUDY["engine"]["launcher"]
 ANALYSIS = STUDY["analysis"]
 FILLS = [f"{f:g}" for f in STUDY["sweep"]["fill_levels"]]
 LIQUIDS = [f"{q:g}" for q in STUDY["sweep"]["liquid_contents"]]
@@ -54,3 +55,37 @@ def sieve_gsds():
 
 def settle_gsds():
     return expand(f"{RESULTS}/settle/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS)
+
+
+def engine_resources(scene):
+    """Resources of an engine job (granuflow.engine.resources, README "HPC (SLURM)"): engine.np tasks of one
+    CPU on one node (np >= 2: mpi=srun), walltime and memory estimated from the scene's particles x steps
+    at this fill level; a retry (--retries, after a TIMEOUT) asks for attempt x the walltime."""
+    from granuflow.engine import resources as gf_resources
+
+    def estimate(key):
+        return lambda wildcards, attempt: gf_resources.job(STUDY, scene, float(wildcards.fill), NP, attempt)[key]
+
+    return {**gf_resources.slurm_tasks(NP),
+            **{key: estimate(key) for key in ("runtime", "mem_mb", "mem_mb_per_cpu")}}
+
+
+def job_attempt(argv=None):
+    """The attempt this Snakemake process runs: under the SLURM executor every attempt of a job is its own
+    Snakemake process, started with `--attempt N` (an internal option; the settings object that holds it
+    is set only after the Snakefile is read). 1 in the main process and in local runs."""
+    argv = sys.argv if argv is None else argv
+    for i, arg in enumerate(argv):
+        if arg == "--attempt" and i + 1 < len(argv):
+            return int(argv[i + 1])
+        if arg.startswith("--attempt="):
+            return int(arg.split("=", 1)[1])
+    return 1
+
+
+def attempt_log(pattern):
+    """A log per attempt: `pattern`.log, then `pattern`.attempt2.log, ...: a retry (after a TIMEOUT, resuming
+    from the restart files) keeps the log of the attempt before it. Snakemake deletes a job's log when the
+    job starts, so one name per attempt is the only way to keep both."""
+    attempt = job_attempt()
+    return pattern + (".log" if attempt == 1 else f".attempt{attempt}.log")

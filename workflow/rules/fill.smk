@@ -3,13 +3,13 @@ rule run_fill:
     output:
         f"{RESULTS}/fill/f{{fill}}/run.complete.json",
     log:
-        f"{LOGS}/fill/f{{fill}}.log",
+        attempt_log(f"{LOGS}/fill/f{{fill}}"),
     params:
         config=scene_hash("fill"),
         launcher=LAUNCHER,
     threads: NP
     resources:
-        tasks=NP,
+        **engine_resources("fill"),
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene fill --fill {wildcards.fill} --out $(dirname {output})"
         " && granuflow run $(dirname {output}) --np {threads} --launcher {params.launcher}) > {log} 2>&1"

@@ -5,13 +5,13 @@ rule run_granulate:
     output:
         f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json",
     log:
-        f"{LOGS}/granulate/f{{fill}}_L{{liquid}}.log",
+        attempt_log(f"{LOGS}/granulate/f{{fill}}_L{{liquid}}"),
     params:
         config=scene_hash("granulate"),
         launcher=LAUNCHER,
     threads: NP
     resources:
-        tasks=NP,
+        **engine_resources("granulate"),
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene granulate --fill {wildcards.fill} --liquid {wildcards.liquid}"
         " --from $(dirname {input.fill}) --out $(dirname {output})"

@@ -7,12 +7,13 @@ rule run_settle:
     output:
         gsd=f"{RESULTS}/settle/f{{fill}}_L{{liquid}}/gsd.csv",
     log:
-        f"{LOGS}/settle/f{{fill}}_L{{liquid}}.log",
+        attempt_log(f"{LOGS}/settle/f{{fill}}_L{{liquid}}"),
     params:
         config=scene_hash("settle", "liggghts"),
     threads: 1
     resources:
         tasks=1,
+        cpus_per_task=1,
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene settle --backend liggghts --fill {wildcards.fill} --liquid {wildcards.liquid}"
         " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck"

@@ -6,9 +6,12 @@ rule check_settle_case:
     output:
         check=f"{RESULTS}/settle-cfdem/f{{fill}}_L{{liquid}}/check.txt",
     log:
-        f"{LOGS}/settle-cfdem/f{{fill}}_L{{liquid}}.check.log",
+        attempt_log(f"{LOGS}/settle-cfdem/f{{fill}}_L{{liquid}}.check"),
     params:
         config=scene_hash("settle", "cfdem"),
+    resources:
+        tasks=1,
+        cpus_per_task=1,
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene settle --backend cfdem --fill {wildcards.fill}"
         " --liquid {wildcards.liquid} --from $(dirname {input.run}) --out $(dirname {output.check})/case --force"

@@ -5,13 +5,13 @@ rule run_sieve:
     output:
         gsd=f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv",
     log:
-        f"{LOGS}/sieve/f{{fill}}_L{{liquid}}.log",
+        attempt_log(f"{LOGS}/sieve/f{{fill}}_L{{liquid}}"),
     params:
         config=scene_hash("sieve"),
         launcher=LAUNCHER,
     threads: NP
     resources:
-        tasks=NP,
+        **engine_resources("sieve"),
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene sieve --fill {wildcards.fill} --liquid {wildcards.liquid}"
         " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck"

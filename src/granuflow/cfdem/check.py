@@ -28,6 +28,7 @@ import numpy as np
 from granuflow.cfdem import deck as deckmod
 from granuflow.cfdem import foam, models, tools
 from granuflow.cfdem.rules import CP, DP, RULES, Case, Problem, field_problems
+from granuflow.engine import launch
 from granuflow.errors import DeckError
 
 DICT_DIRS = ("CFD/0", "CFD/constant", "CFD/system")
@@ -249,6 +250,8 @@ def _dem_run(c: Case, report: Report) -> None:
     cmd = ["liggghts", "-in", os.path.relpath(deck_path, c.dir / "CFD")]  # from CFD/, as CFDEM runs it
     if ranks > 1:
         cmd = ["mpirun", "--bind-to", "none", "--oversubscribe", "-np", str(ranks), *cmd]
+    else:
+        cmd = [*launch.single_rank_prefix(), *cmd]  # inside a SLURM job step: a step of its own
     res = tools.run(*cmd, cwd=c.dir / "CFD", timeout=600)
     out = res.stdout + "\n" + res.stderr
     errors = [ln.strip() for ln in out.splitlines() if ln.strip().startswith("ERROR")]

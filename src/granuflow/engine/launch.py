@@ -36,7 +36,7 @@ def driver_command(driver: str, deck: str | Path, *, np: int = 1, variables: dic
         raise EngineError(f"this run's driver ({driver}) runs LIGGGHTS as a library on one rank; drop --np {np}")
     if not (ctypes.util.find_library("liggghts") or os.environ.get("GRANUFLOW_LIBLIGGGHTS")):
         raise EngineError(f"the LIGGGHTS library (libliggghts.so.3) is not installed; {INSTALL_HINT}")
-    argv = [sys.executable, "-m", driver, "-in", str(deck), "-log", log, "-echo", "none"]
+    argv = [*single_rank_prefix(), sys.executable, "-m", driver, "-in", str(deck), "-log", log, "-echo", "none"]
     for key, value in (variables or {}).items():
         argv += ["-var", str(key), str(value)]
     return argv
@@ -71,7 +71,16 @@ def command(deck: str | Path, *, np: int = 1, launcher: str = "mpirun",
         return [srun, *slurm_options("srun"), "-n", str(np), *argv]
     if np != 1:
         raise EngineError("--launcher none runs a single rank; use mpirun or srun for --np > 1")
-    return argv
+    return [*single_rank_prefix(), *argv]
+
+
+def single_rank_prefix(env=None) -> list[str]:
+    """What starts a one-rank MPI program (LIGGGHTS, or a Python process holding its library) without a
+    launcher: nothing, except inside a SLURM job step, where such a program initialises MPI only once
+    per step (measured: the second one exits with "Local abort before MPI_INIT completed"); there
+    ``srun --overlap -n 1`` gives it a step of its own on the step's CPUs."""
+    env = os.environ if env is None else env
+    return ["srun", "--overlap", "-n", "1"] if env.get("SLURM_STEP_ID") and shutil.which("srun") else []
 
 
 def slurm_options(launcher: str, env=None) -> list[str]:

@@ -1,0 +1,149 @@
+"""Engine job resources (granuflow.engine.resources): task layout from engine.np, walltime and memory from
+particles x steps at the measured rates; and srun inside a SLURM step (granuflow.engine.launch)."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+from conftest import SMOKE_FILL, SMOKE_LIQUID, STUDY
+
+from granuflow import config
+from granuflow.engine import launch
+from granuflow.engine import resources as res
+from granuflow.errors import ConfigError, EngineError
+
+
+@pytest.fixture(scope="module")
+def study():
+    return config.load(STUDY)
+
+
+def test_one_rank_is_one_task_of_one_cpu_without_mpi():
+    # the plugin refuses mpi with tasks = 1, and runs such a job inside `srun -n1 -c1`
+    assert res.slurm_tasks(1) == {"tasks": 1, "cpus_per_task": 1, "nodes": 1}
+
+
+@pytest.mark.parametrize("np", [2, 4, 64])
+def test_np_ranks_are_np_tasks_of_one_cpu_launched_by_srun(np):
+    # cpus_per_task = 1: with threads = np the plugin would ask for np^2 CPUs
+    assert res.slurm_tasks(np) == {"tasks": np, "cpus_per_task": 1, "nodes": 1, "mpi": "srun"}
+
+
+def test_bad_np_is_refused():
+    with pytest.raises(ConfigError, match="engine.np"):
+        res.slurm_tasks(0)
+
+
+def test_study_counts_and_steps(study):
+    """The study's counts (README): f = 4 % 7313 particles, 16 % 29250; 10 revolutions at 36 rpm."""
+    assert res.work(study, "fill", 0.04).particles == 7313
+    assert res.work(study, "granulate", 0.16).particles == 29250
+    assert res.work(study, "granulate", 0.04).steps == 3333334  # 16.7 s / 5e-6 s + the wetting step
+    assert res.work(study, "fill", 0.04).steps == 200000  # settle_time 1 s
+    sieve = res.work(study, "sieve", 0.16)
+    assert sieve.particles == 4 * 29250 and sieve.steps == 400000  # 4 drum slabs, time_limit 2 s
+
+
+def test_estimate_matches_the_measured_run_times(study):
+    """README "Run times": granulation at f = 4 % ~1.5 h, f = 16 % ~7 h on 2 cores (4.5e6 particle-steps/s
+    on 2 ranks at f = 4 %); the estimate is at or above them, within 30 %."""
+    small = res.engine_seconds(res.work(study, "granulate", 0.04), 2) / 3600
+    large = res.engine_seconds(res.work(study, "granulate", 0.16), 2) / 3600
+    assert 1.5 <= small <= 1.3 * 1.5
+    assert 7.0 <= large <= 1.3 * 7.0
+    # one rank at the low end of the measured 1.8-2.5e6 particle-steps/s
+    assert res.engine_seconds(res.work(study, "granulate", 0.04), 1) == pytest.approx(7313 * 3333334 / 1.8e6)
+
+
+def test_runtime_formula(study):
+    w = res.work(study, "granulate", 0.16)
+    expected = 5 + 1.5 * w.particle_steps / (2 * 1.8e6) / 60
+    assert res.runtime_minutes(w, 2) == int(expected) + 1
+    assert res.runtime_minutes(w, 2, attempt=3) == 3 * res.runtime_minutes(w, 2)  # retries ask for more
+    assert res.runtime_minutes(w, 2) < res.runtime_minutes(w, 1)
+
+
+def test_ranks_beyond_the_particles_add_nothing(study):
+    w = res.work(study, "granulate", 0.04)  # 7313 particles: at most 3.7 ranks' worth
+    assert res.rate(8, w.particles) == res.rate(64, w.particles) == pytest.approx(1.8e6 * 7313 / 2000)
+    assert res.rate(2, w.particles) == 2 * res.rate(1, w.particles)
+
+
+def test_short_jobs_ask_for_the_minimum(smoke_study):
+    w = res.work(smoke_study, "granulate", SMOKE_FILL)
+    assert res.runtime_minutes(w, 1) == res.MIN_MINUTES
+
+
+def test_memory(study):
+    w = res.work(study, "sieve", 0.16)
+    job = res.job(study, "sieve", 0.16, 2)
+    assert job["mem_mb"] == 1000 + 2 * 200 + 500  # 117000 particles x 4 kB = 468 MB, rounded up
+    assert job["mem_mb_per_cpu"] == job["mem_mb"] // 2
+    assert res.mem_mb(w, 2) % 100 == 0
+    # measured: the whole job of a smoke engine run peaks at ~0.6 GB (sacct MaxRSS: snakemake + runner + engine)
+    assert res.job(study, "fill", 0.04, 1)["mem_mb"] >= 1000
+
+
+def test_job_holds_every_resource(study):
+    job = res.job(study, "granulate", 0.08, 2, attempt=2)
+    assert set(job) == {"tasks", "cpus_per_task", "nodes", "mpi", "runtime", "mem_mb", "mem_mb_per_cpu"}
+    assert job["runtime"] == 2 * res.runtime_minutes(res.work(study, "granulate", 0.08), 2)
+
+
+def test_unknown_scene_is_refused(study):
+    with pytest.raises(ConfigError, match="no run-time estimate"):
+        res.work(study, "report", 0.04)
+
+
+def test_study_table_sums_the_sweep(study):
+    rows = res.study_table(study, 2)
+    assert len(rows) == 3 * 3
+    assert sum(r["jobs"] for r in rows) == 3 + 6 + 6
+    total = sum(r["core_hours"] for r in rows)
+    assert 90 < total < 120  # README "HPC (SLURM)": ~105 core-hours at np = 1..4
+
+
+@pytest.mark.engine
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="LIGGGHTS not installed")
+def test_sieve_estimate_bounds_the_rendered_deck(smoke_study, granulate_run, tmp_path):
+    """The estimate reads the config only; the rendered sieve deck has the same steps and at most its particles."""
+    from granuflow.rundir import read_manifest
+    from granuflow.scenes.render import Point, render
+
+    out = tmp_path / "sieve"
+    render(smoke_study, "sieve", Point(SMOKE_FILL, SMOKE_LIQUID), out, source=granulate_run)
+    manifest = read_manifest(out)
+    w = res.work(smoke_study, "sieve", SMOKE_FILL)
+    assert w.steps == manifest.run.max_steps
+    assert manifest.info["particles"] <= w.particles
+    rotation = read_manifest(granulate_run).run.max_steps
+    assert res.work(smoke_study, "granulate", SMOKE_FILL).steps == rotation + 1
+
+
+# ---------------------------------------------------------------- srun inside SLURM (launch.slurm_options)
+
+def test_srun_overlaps_inside_a_job_step():
+    """Inside the plugin's `srun -n1 -c1` step a plain `srun -n 1` waits forever for the step's CPU."""
+    assert launch.slurm_options("srun", {"SLURM_JOB_ID": "7", "SLURM_STEP_ID": "0"}) == ["--overlap"]
+
+
+def test_srun_as_is_in_the_batch_step_and_outside_slurm():
+    assert launch.slurm_options("srun", {"SLURM_JOB_ID": "7"}) == []  # the plugin's MPI jobs
+    assert launch.slurm_options("srun", {}) == []
+
+
+def test_mpirun_without_the_allocation_is_refused_with_the_fix():
+    stripped = {"SLURM_JOB_ID": "7"}  # what the plugin leaves of SLURM_* in a job
+    with pytest.raises(EngineError, match="engine.launcher: srun"):
+        launch.slurm_options("mpirun", stripped)
+    assert launch.slurm_options("mpirun", {"SLURM_JOB_ID": "7", "SLURM_NODELIST": "n1"}) == []  # plain sbatch
+    assert launch.slurm_options("mpirun", {}) == []
+
+
+@pytest.mark.skipif(shutil.which("liggghts") is None or shutil.which("srun") is None, reason="needs liggghts, srun")
+def test_srun_command_in_a_step(monkeypatch):
+    monkeypatch.setenv("SLURM_JOB_ID", "7")
+    monkeypatch.setenv("SLURM_STEP_ID", "0")
+    argv = launch.command("in.liggghts", np=1, launcher="srun")
+    assert argv[1:4] == ["--overlap", "-n", "1"]
