@@ -92,3 +92,24 @@ def test_render_from_dump_on_the_command_line(granulate_run, tmp_path):
     assert read_manifest(tmp_path / "s").scene == "sieve"
     both = [*args, "--from", str(granulate_run), "--from-dump", str(granulate_run / "post/final.atoms")]
     assert main([*both, "--out", str(tmp_path / "t")]) == 2
+
+
+def test_from_a_dump_written_by_a_hand_made_deck(smoke_study, tmp_path):
+    """Not a granuflow run: the atom dump of tests/analysis/test_bridges.py's own LIGGGHTS deck (a loose wet
+    cluster in a 6 mm periodic box) is sieved as it is."""
+    import importlib.util
+
+    from conftest import ROOT
+
+    from granuflow.engine.launch import run_blocking
+    from granuflow.rundir import read_manifest
+
+    spec = importlib.util.spec_from_file_location("hand_deck", ROOT / "tests/analysis/test_bridges.py")
+    hand = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hand)
+    hand.write_scene(tmp_path, np.random.default_rng(3))
+    run_blocking("in.bridges", tmp_path, variables={"theta": 0.0})
+    out = render_from_dump(smoke_study, "sieve", POINT, tmp_path / "sieve", tmp_path / "atoms.dump")
+    m = read_manifest(out)
+    assert m.scene == "sieve" and m.info["source_dump"]["dump"].endswith("atoms.dump")
+    assert m.info["particles"] % 40 == 0  # the 40 particles, tiled along the slab's period
