@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 from granuflow.errors import DeckError
 from granuflow.rundir import COMPLETE, Manifest, read_manifest
 
@@ -66,3 +68,16 @@ class Source:
 
     dir: Path
     manifest: Manifest
+
+    def granulated_state(self):
+        """(GranularData, liquid per atom) of a granulate run's final state: the data file (full state)
+        and the liquid of the final atom dump (write_data drops it)."""
+        from granuflow.io.datafile import read_data
+        from granuflow.io.dump import read_state
+
+        data = read_data(self.dir / "post/final.data")
+        final = read_state(self.dir / "post/final.atoms")
+        if not np.array_equal(final.id, data.ids):
+            raise DeckError(f"{self.dir}/post/final.atoms does not list the same atom ids as post/final.data; "
+                            "re-run the granulate scene")
+        return data, final.liquid

@@ -22,8 +22,7 @@ from granuflow import physics
 from granuflow.config import Study
 from granuflow.errors import ConfigError, DeckError
 from granuflow.geometry import column as geom
-from granuflow.io.datafile import GranularData, read_data, write_atomfile, write_data
-from granuflow.io.dump import read_state
+from granuflow.io.datafile import GranularData, write_atomfile, write_data
 from granuflow.scenes import common, granulate
 from granuflow.scenes.base import Plan, Scene
 
@@ -261,12 +260,8 @@ def _same_source(study: Study, point, source) -> None:
 
 def prepare(study: Study, point, source, deck) -> Plan:
     _same_source(study, point, source)
-    data = read_data(source.dir / "post/final.data")
-    final = read_state(source.dir / "post/final.atoms")
-    if not np.array_equal(final.id, data.ids):
-        raise DeckError(f"{source.dir}/post/final.atoms does not list the same atom ids as post/final.data; "
-                        "re-run the granulate scene")
-    return plan(study, data, final.liquid, deck, period=study["drum"]["thickness"])
+    data, liquid = source.granulated_state()
+    return plan(study, data, liquid, deck, period=study["drum"]["thickness"])
 
 
 SCENE = Scene("settle", READS, prepare, backend="cfdem", starts_from="granulate", needs_liquid=True, wet=True,

@@ -41,8 +41,7 @@ from granuflow.errors import ConfigError, DeckError
 from granuflow.fluid.coupling import DRAG_NUMBER_LIMIT, EPS_MIN
 from granuflow.fluid.grid import Grid
 from granuflow.geometry import column as geom
-from granuflow.io.datafile import GranularData, read_data, write_atomfile, write_data
-from granuflow.io.dump import read_state
+from granuflow.io.datafile import GranularData, write_atomfile, write_data
 from granuflow.physics import drag as drag_laws
 from granuflow.scenes import common, granulate
 from granuflow.scenes.base import Plan, Scene
@@ -300,12 +299,8 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
 def prepare(study: Study, point, source, deck, x_offset: float = 0.0) -> Plan:
     """The scene's prepare; `x_offset` [m] shifts the bed along x (granuflow.bench.settle's scatter)."""
     _same_source(study, point, source)
-    data = read_data(source.dir / "post/final.data")
-    final = read_state(source.dir / "post/final.atoms")
-    if not np.array_equal(final.id, data.ids):
-        raise DeckError(f"{source.dir}/post/final.atoms does not list the same atom ids as post/final.data; "
-                        "re-run the granulate scene")
-    return plan(study, data, final.liquid, deck, period=study["drum"]["thickness"], x_offset=x_offset)
+    data, liquid = source.granulated_state()
+    return plan(study, data, liquid, deck, period=study["drum"]["thickness"], x_offset=x_offset)
 
 
 SCENE = Scene("settle", READS, prepare, backend="liggghts", starts_from="granulate", needs_liquid=True, wet=True,

@@ -17,8 +17,7 @@ from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.geometry import placement
 from granuflow.geometry import sieve as geom
-from granuflow.io.datafile import GranularData, read_data, write_atomfile, write_data
-from granuflow.io.dump import read_state
+from granuflow.io.datafile import GranularData, write_atomfile, write_data
 from granuflow.scenes import common
 from granuflow.scenes.base import Plan, Scene
 
@@ -143,12 +142,8 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
 
 
 def prepare(study: Study, point, source, deck) -> Plan:
-    data = read_data(source.dir / "post/final.data")
-    final = read_state(source.dir / "post/final.atoms")
-    if not np.array_equal(final.id, data.ids):
-        raise DeckError(f"{source.dir}/post/final.atoms does not list the same atom ids as post/final.data; "
-                        "re-run the granulate scene")
-    return plan(study, data, final.liquid, deck, period=study["drum"]["thickness"])
+    data, liquid = source.granulated_state()
+    return plan(study, data, liquid, deck, period=study["drum"]["thickness"])
 
 
 SCENE = Scene("sieve", READS, prepare, starts_from="granulate", needs_liquid=True, wet=True,
