@@ -17,6 +17,7 @@ import numpy as np
 from granuflow.analysis.pipeline import find_granules, frame_input, load_network
 from granuflow.errors import DumpError
 from granuflow.io.tables import write_csv
+from granuflow.report.figures import save_figure
 from granuflow.rundir import read_manifest
 
 COLUMNS = ("frame", "step", "revolutions", "method", "param", "d10_mm", "d50_mm", "d90_mm",
@@ -136,8 +137,4 @@ def plot_over_time(table: dict, path: Path, title: str) -> Path:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, frameon=False)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

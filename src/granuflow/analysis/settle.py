@@ -35,6 +35,7 @@ from granuflow.analysis.gsd import write_gsd
 from granuflow.errors import DeckError, EngineError
 from granuflow.io.tables import read_csv, write_csv
 from granuflow.physics import drag as drag_laws
+from granuflow.report.figures import save_figure
 from granuflow.rundir import read_completion, read_manifest
 
 METHOD = "settle"
@@ -229,12 +230,7 @@ def plot(path: str | Path, result: SettleResult) -> Path:
     ax2.set_xlabel("settling time (s)")
     ax2.set_ylabel("granule size (mm)")
     ax2.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)
 
 
 def speed_ratio(result: SettleResult) -> float:

@@ -145,7 +145,7 @@ def plot(path: str | Path, result: SieveResult, title: str = "") -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from granuflow.report.figures import draw_gsd
+    from granuflow.report.figures import draw_gsd, save_figure
 
     point = result.record.get("point") or {}
     where = f"f = {point['fill']:g}, L = {point['liquid']:g}, " if point.get("fill") is not None else ""
@@ -157,9 +157,4 @@ def plot(path: str | Path, result: SieveResult, title: str = "") -> Path:
     draw_gsd(ax2, [(f"sieve {result.mode}", result.gsd())], result.fine_diameter_mm, result.sieve_series_mm)
     fig.suptitle(title or f"sieving, {where}final state ({result.end_reason} at t = {result.end_time:.3g} s)",
                  fontsize=9)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=120)

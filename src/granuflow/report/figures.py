@@ -25,10 +25,17 @@ def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: 
     draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound)
     if title:
         ax.set_title(title, fontsize=9, pad=18 if sieve_series_mm else 6)
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path: str | Path, dpi=None) -> Path:
+    """Lay out, write (creating the folder) and close a figure: every granuflow PNG ends here."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
+    fig.savefig(path, **({"dpi": dpi} if dpi else {}))
     plt.close(fig)
     return path
 
