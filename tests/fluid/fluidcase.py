@@ -8,6 +8,7 @@ import numpy as np
 
 from granuflow.engine.library import Library
 from granuflow.fluid import CoupledRun, FluidParams, Grid
+from granuflow.fluid.grid import DEFAULT_CELL
 
 THICKNESS = 5e-3  # the drum slab
 FINE = (5e-4, 2900.0)  # diameter, density
@@ -75,7 +76,7 @@ def write_data(path: Path, box, x, diameter, density, v=None) -> Path:
     return path
 
 
-def coupled(tmp: Path, lines: list[str], box, params: FluidParams, *, periodic=(False, False), cell=6e-3):
+def coupled(tmp: Path, lines: list[str], box, params: FluidParams, *, periodic=(False, False), cell=DEFAULT_CELL):
     """Open LIGGGHTS, issue `lines` + integrator, and return (library, CoupledRun) after setup."""
     lmp = Library(tmp)
     lmp.commands(lines + ["fix integr all nve/sphere"])

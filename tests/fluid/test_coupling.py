@@ -31,7 +31,7 @@ def test_single_sphere_reaches_difelice_terminal_velocity(tmp_path, particle, se
         run.advance(n - 20)
         for _ in range(20):  # average the last 20 intervals: eps at the particle ripples cell by cell
             run.advance(1)
-            uf, eps, _ = run._fluid_at_particles(run.state["x"])
+            uf, eps, _ = run.fluid_at(run.state["x"], run.state["radius"])
             tail.append((-run.state["v"][0, 1], uf[0, 1] - run.state["v"][0, 1], eps[0]))
     finally:
         lmp.close()
@@ -138,7 +138,7 @@ def _suspension(tmp_path, phi, seconds=0.06, seed=1):
     lines = [ln for ln in deck(box, periodic=(True, True), dt=1e-5) if not ln.startswith(("region", "create_box"))]
     lines.insert(lines.index("neighbor 0.0002 bin"), f"read_data {data}")
     params = FluidParams(every=20)
-    lmp, run = coupled(tmp_path, lines, box, params, periodic=(True, True), cell=6e-3)
+    lmp, run = coupled(tmp_path, lines, box, params, periodic=(True, True))
     try:
         total = int(round(seconds / (params.every * run.dt)))
         recs = run.advance(total, observe=lambda r, st: {"vy": float(np.mean(st["v"][:, 1]))})
@@ -183,7 +183,7 @@ def cluster_run(tmp_path_factory):
         lmp.commands(deck(box) + a + ["group cl type 1", "fix integr cl rigid single"])
         run = CoupledRun(lmp, Grid.column((0.0, 0.0), (0.036, 0.12), 0.0, THICKNESS), params)
         run.setup()
-        recs = run.advance(int(round(0.2 / (params.every * run.dt))),
+        recs = run.advance(int(round(0.4 / (params.every * run.dt))),
                            observe=lambda r, st: {"vy": float(np.mean(st["v"][:, 1]))})
     finally:
         lmp.close()
@@ -191,21 +191,25 @@ def cluster_run(tmp_path_factory):
     r_env = r_cl + d / 2  # envelope sphere: the cluster's outer radius, its mean density
     phi_env = len(pts) * (d / 2) ** 3 / r_env**3
     v_env = drag.terminal_velocity(2 * r_env, 1000.0 + phi_env * (rho - 1000.0))
+    excess = len(pts) * np.pi / 6 * d**3 * (rho - 1000.0) / THICKNESS  # per length of the periodic slab
+    v_cyl = drag.cylinder_terminal_velocity(2 * r_env, excess)
     v_one = drag.terminal_velocity(d, rho)
     print(f"\ncluster of {len(pts)} fines (envelope {2 * r_env * 1e3:.2f} mm, solid fraction {phi_env:.2f}): "
           f"v {v:.4f} m/s; one fine {v_one:.4f} (x{v / v_one:.3f}); envelope sphere {v_env:.4f} "
-          f"(ratio {v / v_env:.2f})")
-    return len(pts), v, v_one, v_env
+          f"(ratio {v / v_env:.2f}); broadside cylinder {v_cyl:.4f} (ratio {v / v_cyl:.3f})")
+    return len(pts), v, v_one, v_env, v_cyl
 
 
 def test_rigid_cluster_settles_faster_than_one_fine(cluster_run):
-    n, v, v_one, _ = cluster_run
+    n, v, v_one, _, _ = cluster_run
     assert 55 <= n <= 150
-    assert v > 1.03 * v_one  # measured: x1.06 at the default 6 mm grid (x1.19 at 4 mm)
+    assert v > 1.25 * v_one  # measured: x1.39 at the default 1 mm grid, kernel 3 d (x1.06 at 6 mm cells)
 
 
-@pytest.mark.xfail(strict=True, reason="unresolved CFD-DEM at 6 mm cells: a 3.5 mm cluster is sub-grid, its "
-                   "fluid is not carried along (u_f 0.0065 m/s); measured 0.45 x the envelope sphere")
-def test_rigid_cluster_settles_like_its_envelope_sphere(cluster_run):
-    _, v, _, v_env = cluster_run
-    assert 1 / 1.5 < v / v_env < 1.5
+def test_rigid_cluster_settles_like_its_envelope_in_the_quasi_2d_slab(cluster_run):
+    """The stated factor: within 2 of the envelope sphere (measured 0.59), because one cell spans the
+    periodic slab and no fluid passes the cluster along z; within 15 % of that geometry's own
+    estimate, a broadside cylinder of the envelope's diameter (measured +6.6 %)."""
+    _, v, _, v_env, v_cyl = cluster_run
+    assert 1 / 2 < v / v_env < 2
+    assert v == pytest.approx(v_cyl, rel=0.15)

@@ -27,6 +27,25 @@ def test_kernel_rows_sum_to_one_and_conserve_volume_at_walls(periodic):
     assert w[1, 2] == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("periodic", PERIODICITIES)
+def test_wide_kernel_rows_sum_to_one_and_one_cell_wide_is_cic(periodic):
+    g = Grid.column((0.0, 0.0), (0.03, 0.06), 0.0, 0.005, 1e-3, periodic)
+    rng = np.random.default_rng(2)
+    x = np.column_stack([rng.uniform(0, 0.03, 300), rng.uniform(0, 0.06, 300), np.zeros(300)])
+    x[:3, :2] = [[0.0, 0.0], [0.03, 0.06], [2e-4, 0.0599]]
+    half = np.where(np.arange(300) % 2 == 0, 6e-3, 1.5e-3)  # seeds' and fines' tents on one grid
+    for comp in ("c", "u", "v"):
+        w = g.weights(x, comp, half)
+        assert np.allclose(np.asarray(w.sum(axis=1)).ravel(), 1.0)
+        assert w[0].nnz > w[1].nnz  # the wide tent covers more nodes
+        assert abs(g.weights(x, comp, np.full(300, 1e-3)) - g.weights(x, comp)).max() < 1e-12
+    # a tent of whole cells interpolates a linear field exactly away from walls (symmetric)
+    X, Y = g.centres("u")
+    inner = np.array([[0.015, 0.03, 0.0], [0.0142, 0.0317, 0.0]])
+    wu = g.weights(inner, "u", np.full(2, 4e-3))
+    assert wu @ (2.0 * Y + 1.0).ravel() == pytest.approx(2.0 * inner[:, 1] + 1.0)
+
+
 def test_interpolation_of_a_linear_field_is_exact_inside():
     g = Grid.column((0.0, 0.0), (0.03, 0.06), 0.0, 0.005, 6e-3, (True, True))
     X, Y = g.centres("u")

@@ -81,3 +81,12 @@ def test_hindered_settling_richardson_zaki():
     s = v / eps
     assert drag.difelice_beta(d, s, eps) * s == pytest.approx(drag.apparent_weight(d, rho_p), rel=1e-10)
     assert v / (vt * eps**n) == pytest.approx(1.0, abs=0.025)
+
+
+def test_cylinder_terminal_velocity_balances_whites_drag():
+    d, m = 3.46e-3, 2.3e-3  # kg/m: the 93-fine cluster of tests/fluid per length of a 5 mm slab
+    v = drag.cylinder_terminal_velocity(d, m)
+    re = 1000.0 * d * v / 1e-3
+    assert 0.5 * 1000.0 * (1 + 10 * re ** (-2 / 3)) * d * v**2 == pytest.approx(m * 9.81, rel=1e-9)
+    assert 1 < re < 2e5  # inside White's range
+    assert drag.cylinder_terminal_velocity(d, 4 * m) > 1.9 * v  # ~sqrt(4) in the form-drag regime

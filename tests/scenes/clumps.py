@@ -15,6 +15,7 @@ from scipy.optimize import brentq
 
 from granuflow.engine.library import Library
 from granuflow.fluid import CoupledRun, FluidParams, Grid
+from granuflow.fluid.grid import DEFAULT_CELL
 from granuflow.physics import bridge, drag
 
 SEED = (2e-3, 2500.0)
@@ -115,7 +116,7 @@ def settle(tmp, n: int, k: int, surface_tension: float, seconds: float = 0.12, e
     lmp = Library(tmp)
     try:
         lmp.commands(deck(n, k, surface_tension))
-        grid = Grid.column((BOX[0][0], BOX[1][0]), (BOX[0][1], BOX[1][1]), 0.0, SLAB, 6e-3, (True, False))
+        grid = Grid.column((BOX[0][0], BOX[1][0]), (BOX[0][1], BOX[1][1]), 0.0, SLAB, DEFAULT_CELL, (True, False))
         run = CoupledRun(lmp, grid, params)
         run.setup()
         gaps = []
@@ -130,7 +131,7 @@ def settle(tmp, n: int, k: int, surface_tension: float, seconds: float = 0.12, e
         st = run.state
         seeds, fines = st["id"] <= n, st["id"] > n
         # the model's own tension at the end: B's apparent weight less the drag the coupling puts on it
-        uf, eps, _ = run._fluid_at_particles(st["x"])
+        uf, eps, _ = run.fluid_at(st["x"], st["radius"])
         slip = np.linalg.norm(uf - st["v"], axis=1)
         beta = drag.drag_beta(params.law, 2 * st["radius"], slip, eps, params.rho, params.mu)
         drag_b = float((beta * (uf[:, 1] - st["v"][:, 1]))[seeds].sum())

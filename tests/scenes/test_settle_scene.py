@@ -53,7 +53,7 @@ def test_render_and_run_end_to_end(settle_run, granulate_run):
     assert record.steps == 4000 and record.np == 1 and record.launcher == "none"
     assert record.liggghts.startswith("LIGGGHTS (Version")
     fluid = record.markers["fluid"]
-    assert fluid["cells"] == "5x13" and float(fluid["drag_number_max"]) < 1 and float(fluid["divergence_max"]) < 1e-8
+    assert fluid["cells"] == "30x80" and float(fluid["drag_number_max"]) < 1 and float(fluid["divergence_max"]) < 1e-8
     log = (out / "log.liggghts").read_text()
     assert "gfdrag" in log and "Dangerous builds = 0" in log
     # liquid restored exactly: the start frame carries the granulated state's liquid, atom by atom
@@ -82,8 +82,8 @@ def test_resume_continues_from_restart_and_fluid_state(settle_run, tmp_path):
 
 
 @pytest.mark.parametrize("settle, match", [
-    ({"cell_size": 2.0e-3}, "grid too fine"),
-    ({"cell_size": 0.012}, "grid too coarse"),
+    ({"fluid_cell_size": 3.0e-4}, "grid too fine"),
+    ({"fluid_cell_size": 0.012}, "grid too coarse"),
     ({"coupling_interval": 2000}, "particle CFL"),
     ({"height": 0.03}, "column too short"),
     ({"drag_model": "KochHillDrag"}, "embedded backend"),

@@ -16,6 +16,6 @@ rule run_settle:
         cpus_per_task=1,
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene settle --backend liggghts --fill {wildcards.fill} --liquid {wildcards.liquid}"
-        " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck"
+        " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck --force"
         " && granuflow run $(dirname {output.gsd})/deck --np 1"
         " && granuflow settle $(dirname {output.gsd})/deck --out {output.gsd}) > {log} 2>&1"

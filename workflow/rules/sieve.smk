@@ -14,6 +14,6 @@ rule run_sieve:
         **engine_resources("sieve"),
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene sieve --fill {wildcards.fill} --liquid {wildcards.liquid}"
-        " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck"
+        " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck --force"
         " && granuflow run $(dirname {output.gsd})/deck --np {threads} --launcher {params.launcher}"
         " && granuflow sieve $(dirname {output.gsd})/deck --out {output.gsd}) > {log} 2>&1"

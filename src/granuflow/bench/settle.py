@@ -63,7 +63,7 @@ def _entry(out: Path, record, load) -> dict:
             "cells": res.record["grid_cells"]}
 
 
-def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float, liquid: float, cells=(4e-3, 6e-3, 9e-3),
+def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float, liquid: float, cells=(0.75e-3, 1.5e-3, 3e-3),
                   intervals=(25, 50, 100), laws=("DiFeliceDrag", "SchillerNaumannDrag"), offsets=(0.0, 0.37, 0.71),
                   end_time: float | None = None) -> dict:
     if len(offsets) < 2 or len(set(offsets)) != len(offsets):
@@ -82,10 +82,10 @@ def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float
 
     default = _study(base, config_path, end_time)
     for frac in offsets:
-        one("offset", f"{frac:g}", default, frac * cfg["cell_size"])
+        one("offset", f"{frac:g}", default, frac * cfg["fluid_cell_size"])
     for c in cells:
-        if c != cfg["cell_size"]:
-            one("cell", f"{c:g}", _study(base, config_path, end_time, cell_size=c))
+        if c != cfg["fluid_cell_size"]:
+            one("cell", f"{c:g}", _study(base, config_path, end_time, fluid_cell_size=c))
     for k in intervals:
         if k != cfg["coupling_interval"]:
             one("K", f"{k}", _study(base, config_path, end_time, coupling_interval=k))
@@ -99,13 +99,13 @@ def run_benchmark(config_path: Path, source: Path, workdir: Path, *, fill: float
                for i, a in enumerate(labels) for b in labels[i + 1:]}
     mean = {k: float(numpy.mean([d[k] for d in scatter.values()])) for k in ("ks", "w1_log")}
     return {"runs": runs, "change": change, "scatter": scatter, "scatter_mean": mean,
-            "defaults": {"cell_size": cfg["cell_size"], "coupling_interval": cfg["coupling_interval"],
+            "defaults": {"fluid_cell_size": cfg["fluid_cell_size"], "coupling_interval": cfg["coupling_interval"],
                          "drag_model": cfg["drag_model"]}, "end_time": end_time}
 
 
 def table_markdown(res: dict) -> str:
     d = res["defaults"]
-    lines = [f"Defaults: cell {d['cell_size']:g} m, K = {d['coupling_interval']}, {d['drag_model']}; measured on a "
+    lines = [f"Defaults: cell {d['fluid_cell_size']:g} m, K = {d['coupling_interval']}, {d['drag_model']}; measured on a "
              "shared host (2 cores, other jobs running): wall times are indicative only.", "",
              "| variant | grid | wall [s] | simulated [s] | wall / simulated s | ended by | measured at [s] | granules "
              "| granule/singlet speed | load avg |", "|---|---|---|---|---|---|---|---|---|---|"]

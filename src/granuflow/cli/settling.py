@@ -44,7 +44,7 @@ def settle(run_dir: Path, out: Path | None, granules_path: Path | None, time_pat
 @click.option("--liquid", type=float, required=True, help="Liquid content of that run (fraction).")
 @click.option("--workdir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Where the settle runs go.")
-@click.option("--cells", default="4e-3,6e-3,9e-3", help="Comma-separated settle.cell_size values [m].")
+@click.option("--cells", default="0.75e-3,1.5e-3,3e-3", help="Comma-separated settle.fluid_cell_size values [m].")
 @click.option("--intervals", default="25,50,100", help="Comma-separated settle.coupling_interval values [steps].")
 @click.option("--laws", default="DiFeliceDrag,SchillerNaumannDrag", help="Comma-separated settle.drag_model values.")
 @click.option("--offsets", default="0,0.37,0.71",

@@ -39,12 +39,19 @@ _GATHER = ["id", "x", "v", "f", "radius", "rmass"]
 DRAG_NUMBER_LIMIT = 1.0
 #: Void fraction floor on the grid (a cell cannot be emptier of fluid than a random close packing).
 EPS_MIN = 0.3
+#: Kernel half-width in particle diameters: 3 d, the old rule of cells of ~3 largest diameters.
+KERNEL_DIAMETERS = 3.0
 
 _SETUP = f"""fix {FIX_ID} all property/atom {FIX_ID} vector no no no 0. 0. 0. 0. 0. 0. 0.
 variable gfcfx atom f_{FIX_ID}[1]*(f_{FIX_ID}[2]-vx)+f_{FIX_ID}[5]
 variable gfcfy atom f_{FIX_ID}[1]*(f_{FIX_ID}[3]-vy)+f_{FIX_ID}[6]
 variable gfcfz atom f_{FIX_ID}[1]*(f_{FIX_ID}[4]-vz)+f_{FIX_ID}[7]
 fix gfcdrag all addforce v_gfcfx v_gfcfy v_gfcfz"""
+
+
+def kernel_half_width(diameter, kernel: float) -> np.ndarray:
+    """Each particle's tent half-width [m]: `kernel` of its diameters (Grid.weights raises it to one cell)."""
+    return kernel * np.asarray(diameter, float)
 
 
 @dataclass(frozen=True)
@@ -58,6 +65,9 @@ class FluidParams:
     gravity: tuple[float, float, float] = (0.0, -9.81, 0.0)
     every: int = 50
     eps_min: float = EPS_MIN
+    #: half-width of each particle's tent kernel in its own diameters (at least one cell): the
+    #: volume a particle is averaged over no longer shrinks with the cell (docs/settling.md)
+    kernel: float = KERNEL_DIAMETERS
     convection: bool = True
     frozen: bool = False
     buoyancy: bool = True
@@ -70,6 +80,8 @@ class FluidParams:
             raise ConfigError(f"fluid.law '{self.law}' unknown; use one of {', '.join(drag_laws.DRAG_LAWS)}")
         if self.every < 1:
             raise ConfigError(f"fluid.every must be >= 1 DEM step, got {self.every}")
+        if self.kernel < 0:
+            raise ConfigError(f"fluid.kernel must be >= 0 particle diameters, got {self.kernel}")
         if not (0.0 < self.eps_min < 1.0):
             raise ConfigError(f"fluid.eps_min must be in (0, 1), got {self.eps_min}")
         if self.rho <= 0 or self.mu <= 0:
@@ -140,15 +152,19 @@ class CoupledRun:
             self._clipped = 0
             return
         vol = 4.0 / 3.0 * np.pi * st["radius"] ** 3
-        w = self.grid.weights(st["x"], "c")
+        w = self.grid.weights(st["x"], "c", self.half_width(st["radius"]))
         phi = (w.T @ vol).reshape(self.grid.shape("c")) / self.grid.cell_volume
         eps = 1.0 - phi
         self._clipped = int((eps < self.params.eps_min).sum())
         self.fluid.eps = np.maximum(eps, self.params.eps_min)
 
-    def _fluid_at_particles(self, x):
+    def half_width(self, radius) -> np.ndarray:
+        return kernel_half_width(2.0 * np.asarray(radius, float), self.params.kernel)
+
+    def fluid_at(self, x, radius):
         """(u_f per particle (n, 3), eps per particle, kernel weights per component)."""
-        weights = {c: self.grid.weights(x, "c" if c == "w" else c) for c in COMPONENTS}
+        half = self.half_width(radius)
+        weights = {c: self.grid.weights(x, "c" if c == "w" else c, half) for c in COMPONENTS}
         if self.params.frozen:
             return np.zeros((len(x), 3)), np.ones(len(x)), weights
         uf = np.stack([weights[c] @ self.fluid.velocity(c).ravel() for c in COMPONENTS], axis=1)
@@ -159,7 +175,7 @@ class CoupledRun:
         vol = 4.0 / 3.0 * np.pi * st["radius"] ** 3
         out = {}
         for k, c in enumerate(("u", "v")):
-            w = self.grid.weights(st["x"], c)
+            w = self.grid.weights(st["x"], c, self.half_width(st["radius"]))
             s = (w.T @ (vol * st["v"][:, k])).reshape(self.grid.shape(c)) / self.grid.cell_volume
             s[self.grid.wall_mask(c)] = 0.0  # particles do not cross walls
             out[c] = s
@@ -229,7 +245,7 @@ class CoupledRun:
                 raise EngineError("no particles left in the coupled run")
             d = 2.0 * st["radius"]
             vol = np.pi / 6.0 * d**3
-            uf, eps_p, weights = self._fluid_at_particles(st["x"])
+            uf, eps_p, weights = self.fluid_at(st["x"], st["radius"])
             slip = np.linalg.norm(uf - st["v"], axis=1)
             beta = drag_laws.drag_beta(p.law, d, slip, eps_p, p.rho, p.mu)
             fb = (-p.rho * vol)[:, None] * g_vec[None, :] if p.buoyancy else np.zeros((len(d), 3))

@@ -28,8 +28,9 @@ import scipy.sparse as sp
 
 from granuflow.errors import ConfigError
 
-#: Default cell size: ~3 seed diameters (2 mm seeds).
-DEFAULT_CELL = 6e-3
+#: Default cell: 1 mm, finer than a granule of a few fines; the kernels (coupling.KERNEL_DIAMETERS)
+#: keep each particle averaged over ~3 of its diameters however fine the cells (docs/settling.md).
+DEFAULT_CELL = 1e-3
 
 
 @dataclass(frozen=True)
@@ -95,32 +96,49 @@ class Grid:
         return mask
 
     # ------------------------------------------------------------------ kernels
-    def _axis_weights(self, s: np.ndarray, axis: int, staggered: bool):
-        """1-D CIC: node indices (k0, k1) and weights (w0, w1) of positions s along `axis`."""
+    def _axis_weights(self, s: np.ndarray, axis: int, staggered: bool, half: np.ndarray | None):
+        """1-D tent kernel: node indices and weights (n, m) of positions s along `axis`, half-width
+        `half` [m] per particle (None: one cell, i.e. cloud-in-cell). Rows sum to 1."""
         n, h, lo = self.n[axis], self.h[axis], self.lo[axis]
         t = (s - lo) / h - (0.0 if staggered else 0.5)
-        k0 = np.floor(t).astype(np.int64)
-        f = t - k0
-        k1 = k0 + 1
+        a = np.ones_like(t) if half is None else np.maximum(np.asarray(half, float) / h, 1.0)
+        reach = int(np.ceil(a.max()))
+        k = np.floor(t).astype(np.int64)[:, None] + np.arange(1 - reach, reach + 1)[None, :]
+        w = np.maximum(0.0, 1.0 - np.abs(k - t[:, None]) / a[:, None])
+        w /= w.sum(axis=1, keepdims=True)  # a sampled tent of non-integer width sums to ~a, not 1
         if self.periodic[axis]:
-            k0, k1 = np.mod(k0, n), np.mod(k1, n)
-        else:
-            top = n if staggered else n - 1  # faces 0..n, centres 0..n-1
-            k0, k1 = np.clip(k0, 0, top), np.clip(k1, 0, top)
-        return k0, k1, 1.0 - f, f
+            k = np.mod(k, n)
+        else:  # mirror at the walls: cell centres about the wall, faces about the wall face
+            top = n if staggered else n - 1
+            shift = 0 if staggered else 1
+            k = np.where(k < 0, -k - shift, k)
+            k = np.where(k > top, 2 * top - k + shift, k)
+            k = np.clip(k, 0, top)  # a kernel wider than the column
+        return k, w
 
-    def weights(self, x: np.ndarray, comp: str) -> sp.csr_matrix:
-        """Sparse (particles x nodes) CIC weights of positions x (n, >=2) on field `comp`; rows sum to 1."""
+    def weights(self, x: np.ndarray, comp: str, half: np.ndarray | None = None) -> sp.csr_matrix:
+        """Sparse (particles x nodes) kernel weights of positions x (n, >=2) on field `comp`; rows
+        sum to 1. `half`: the tent's half-width per particle [m], at least one cell (None: CIC)."""
         x = np.asarray(x, float)
-        ix0, ix1, wx0, wx1 = self._axis_weights(x[:, 0], 0, comp == "u")
-        iy0, iy1, wy0, wy1 = self._axis_weights(x[:, 1], 1, comp == "v")
+        n = len(x)
+        if half is None:
+            groups = [(np.arange(n), None)]
+        else:  # one block per kernel reach, so that fines do not carry the seeds' stencil
+            half = np.broadcast_to(np.asarray(half, float), (n,))
+            reach = np.ceil(np.maximum(half / self.h.min(), 1.0) - 1e-9).astype(np.int64)
+            groups = [(idx, half[idx]) for idx in (np.flatnonzero(reach == r) for r in np.unique(reach))]
         ny_nodes = self.shape(comp)[1]
-        rows = np.repeat(np.arange(len(x)), 4)
-        cols = np.stack([ix0 * ny_nodes + iy0, ix0 * ny_nodes + iy1, ix1 * ny_nodes + iy0,
-                         ix1 * ny_nodes + iy1], axis=1).ravel()
-        vals = np.stack([wx0 * wy0, wx0 * wy1, wx1 * wy0, wx1 * wy1], axis=1).ravel()
+        rows, cols, vals = [], [], []
+        for idx, hw in groups:
+            kx, wx = self._axis_weights(x[idx, 0], 0, comp == "u", hw)
+            ky, wy = self._axis_weights(x[idx, 1], 1, comp == "v", hw)
+            rows.append(np.repeat(idx, kx.shape[1] * ky.shape[1]))
+            cols.append((kx[:, :, None] * ny_nodes + ky[:, None, :]).ravel())
+            vals.append((wx[:, :, None] * wy[:, None, :]).ravel())
+        rows, cols, vals = (np.concatenate(a) for a in (rows, cols, vals))
+        keep = vals > 0.0
         size = int(np.prod(self.shape(comp)))
-        return sp.csr_matrix((vals, (rows, cols)), shape=(len(x), size))  # duplicates (clipped) add up
+        return sp.csr_matrix((vals[keep], (rows[keep], cols[keep])), shape=(n, size))  # mirrored nodes add up
 
     def centres(self, comp: str = "c") -> tuple[np.ndarray, np.ndarray]:
         """Node coordinates (X, Y) of field `comp`, each of shape(comp)."""

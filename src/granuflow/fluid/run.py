@@ -95,7 +95,7 @@ class Driver:
         self.grid = Grid(tuple(g["lo"]), tuple(g["hi"]), g["zlo"], g["zhi"], tuple(g["n"]), tuple(g["periodic"]))
         f = cfg["fluid"]
         self.params = FluidParams(rho=f["rho"], mu=f["mu"], law=f["law"], gravity=tuple(f["gravity"]),
-                                  every=f["every"], eps_min=f["eps_min"])
+                                  every=f["every"], eps_min=f["eps_min"], kernel=f["kernel"])
         self.frames_index = Path(cfg["frames"]["index"])
         self.monitor = {"drag_number": 0.0, "cfl": 0.0, "eps_min": 1.0, "eps_clipped": 0, "divergence": 0.0}
 

@@ -129,6 +129,24 @@ def terminal_velocity(diameter, rho_p, law="difelice", eps=1.0, rho_f=WATER_DENS
     return out if out.ndim else float(out)
 
 
+def cylinder_terminal_velocity(diameter, excess_line_mass, rho_f=WATER_DENSITY, mu=WATER_VISCOSITY, g=GRAVITY):
+    """Terminal speed [m/s] of a long cylinder falling broadside, given its excess mass per length
+    [kg/m] (weight less buoyancy, / g): the quasi-2D grid's reference for a granule thinner than the
+    periodic slab, whose fluid cannot pass it along z. Cd = 1 + 10 Re^(-2/3) (White, Viscous Fluid
+    Flow, 2nd ed. 1991, eq. 3-225; 1 < Re < 2e5), solved by bisection like terminal_velocity."""
+    d, m = np.broadcast_arrays(np.asarray(diameter, float), np.asarray(excess_line_mass, float))
+    w = m * g
+    lo, hi = np.full(d.shape, np.log(1e-9)), np.full(d.shape, np.log(1e2))
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        s = np.exp(mid)
+        re = rho_f * d * s / mu
+        heavy = 0.5 * rho_f * (1.0 + 10.0 * re ** (-2.0 / 3.0)) * d * s * s < w
+        lo, hi = np.where(heavy, mid, lo), np.where(heavy, hi, mid)
+    out = np.exp(0.5 * (lo + hi))
+    return out if out.ndim else float(out)
+
+
 def richardson_zaki_exponent(re_terminal):
     """Rowe's (1987) fit of the Richardson-Zaki exponent n(Re_t): 4.7 (Stokes) -> 2.34 (Newton)."""
     r = np.asarray(re_terminal, float) ** 0.75

@@ -38,7 +38,7 @@ from granuflow.analysis.bridges import network_from_state
 from granuflow.analysis.granules import components
 from granuflow.config import Study
 from granuflow.errors import ConfigError, DeckError
-from granuflow.fluid.coupling import DRAG_NUMBER_LIMIT, EPS_MIN
+from granuflow.fluid.coupling import DRAG_NUMBER_LIMIT, EPS_MIN, kernel_half_width
 from granuflow.fluid.grid import Grid
 from granuflow.geometry import column as geom
 from granuflow.io.datafile import GranularData, write_atomfile, write_data
@@ -56,18 +56,19 @@ READS = ("drum.thickness", "particles", "material", "liquid", "simulation.timest
          "simulation.thermo_interval", "simulation.restart_interval", "sieve.apertures",
          "settle.height", "settle.width", "settle.clearance", "settle.placement_gap", "settle.water_density",
          "settle.water_viscosity", "settle.drag_model", "settle.model_type", "settle.coupling_interval",
-         "settle.cell_size", "settle.end_time", "settle.dump_interval")
+         "settle.fluid_cell_size", "settle.kernel_width", "settle.end_time", "settle.dump_interval")
 #: settle.drag_model (CFDEM's names) -> granuflow.physics.drag law
 DRAG_MODELS = {"DiFeliceDrag": "difelice", "SchillerNaumannDrag": "schiller_naumann"}
-#: Smallest cell in largest particle diameters: the CIC void fraction of one seed in a cell of
-#: 1.5 d x 1.5 d x slab stays above EPS_MIN; the grid study of docs/settling.md went down to it.
-MIN_CELL_DIAMETERS = 1.5
+#: Smallest cell in smallest particle diameters: the kernels keep the void fraction valid on any
+#: grid, but a fluid finer than the smallest particle resolves nothing the unresolved model holds.
+MIN_CELL_DIAMETERS = 0.5
 #: The bed must span at least this many cells across, and the column this many along x:
 #: otherwise all particles share one column of cells and no return flow beside the bed exists.
 MIN_BED_CELLS = 2
 MIN_COLUMN_CELLS = 3
-#: Particle CFL: the fastest granule may move at most this fraction of a cell per coupling
-#: interval (drag and fluid velocity are held over the interval).
+#: Particle CFL: the fastest granule may move at most this fraction of the narrowest kernel (the
+#: smallest particle's tent half-width, at least a cell) per coupling interval: the fluid velocity
+#: and drag it feels are held over the interval and vary on that length.
 PARTICLE_CFL_LIMIT = 0.5
 #: The column must let the fastest granule fall for at least this many frames before it reaches the
 #: floor, so that the measurement frame (the last before the floor) is not the start.
@@ -138,11 +139,11 @@ def estimates(data: GranularData, liquid: np.ndarray, study: Study, grid: Grid, 
     d = data.diameter
     v_single = drag_laws.terminal_velocity(d, data.density, law, rho_f=rho, mu=mu)
     v_fast = max(float(np.max(v_single)), float(drag_laws.terminal_velocity(d_v, rho_g, law, rho_f=rho, mu=mu)))
-    h_min = float(grid.h.min())
+    reach = max(float(grid.h.min()), float(kernel_half_width(d.min(), cfg["kernel_width"])))
     # drag number of the placed bed: K_sl = sum beta / V_cell at each particle's terminal slip
     x = data.x.copy()
     vol = np.pi / 6 * d**3
-    w = grid.weights(x, "c")
+    w = grid.weights(x, "c", kernel_half_width(d, cfg["kernel_width"]))
     eps = np.maximum(1.0 - (w.T @ vol).reshape(grid.shape("c")) / grid.cell_volume, EPS_MIN)
     eps_p = np.clip(w @ eps.ravel(), EPS_MIN, 1.0)
     slip = drag_laws.terminal_velocity(d, data.density, law, eps=eps_p if law == "difelice" else 1.0,
@@ -152,7 +153,7 @@ def estimates(data: GranularData, liquid: np.ndarray, study: Study, grid: Grid, 
     rate = float((ksl / (rho * eps)).max())
     return {"v_fast": v_fast, "largest_granule_d_v": d_v, "largest_granule_density": rho_g,
             "v_terminal_max_single": float(np.max(v_single)),
-            "particle_cfl": v_fast * t.coupling_time / h_min, "drag_rate": rate,
+            "particle_cfl": v_fast * t.coupling_time / reach, "kernel_reach": reach, "drag_rate": rate,
             "drag_number": rate * t.coupling_time, "bed_eps_min": float(eps.min())}
 
 
@@ -161,15 +162,15 @@ def problems(study: Study, data: GranularData, col: geom.Column, grid: Grid, t: 
     """Why this column, grid and coupling cannot give the settling measurement (empty: they can)."""
     cfg = study["settle"]
     out = []
-    d_max = float(data.diameter.max())
+    d_max, d_min = float(data.diameter.max()), float(data.diameter.min())
     h = grid.h
-    if h.min() < MIN_CELL_DIAMETERS * d_max:
-        out.append(f"settle.cell_size = {cfg['cell_size']:g} m: grid too fine for the particles (cells "
-                   f"{h[0]:.4g} x {h[1]:.4g} m); the volume-averaged model needs cells >= {MIN_CELL_DIAMETERS:g} x "
-                   f"the largest diameter ({d_max:g} m); allowed: >= {MIN_CELL_DIAMETERS * d_max:.4g} m")
+    if h.min() < MIN_CELL_DIAMETERS * d_min:
+        out.append(f"settle.fluid_cell_size = {cfg['fluid_cell_size']:g} m: grid too fine for the particles (cells "
+                   f"{h[0]:.4g} x {h[1]:.4g} m); the unresolved model needs cells >= {MIN_CELL_DIAMETERS:g} x "
+                   f"the smallest diameter ({d_min:g} m); allowed: >= {MIN_CELL_DIAMETERS * d_min:.4g} m")
     ext_x, _ = geom.bed_extent(data)
     if grid.n[0] < MIN_COLUMN_CELLS or ext_x < MIN_BED_CELLS * h[0]:
-        out.append(f"settle.cell_size = {cfg['cell_size']:g} m: grid too coarse for the bed ({grid.n[0]} cells "
+        out.append(f"settle.fluid_cell_size = {cfg['fluid_cell_size']:g} m: grid too coarse for the bed ({grid.n[0]} cells "
                    f"across the column, the {ext_x:.4g} m wide bed spans {ext_x / h[0]:.2g}); the fluid needs >= "
                    f"{MIN_COLUMN_CELLS} cells across and the bed >= {MIN_BED_CELLS}; allowed: <= "
                    f"{min(ext_x / MIN_BED_CELLS, col.width / MIN_COLUMN_CELLS):.4g} m")
@@ -177,9 +178,10 @@ def problems(study: Study, data: GranularData, col: geom.Column, grid: Grid, t: 
         return out
     k = t.every
     if est["particle_cfl"] > PARTICLE_CFL_LIMIT:
-        k_max = int(PARTICLE_CFL_LIMIT * h.min() / (est["v_fast"] * t.dt))
+        k_max = int(PARTICLE_CFL_LIMIT * est["kernel_reach"] / (est["v_fast"] * t.dt))
         out.append(f"settle.coupling_interval = {k}: particle CFL {est['particle_cfl']:.3g} > {PARTICLE_CFL_LIMIT:g} "
-                   f"(the fastest granule, {est['v_fast']:.3g} m/s, crosses that much of a {h.min():.4g} m cell per "
+                   f"(the fastest granule, {est['v_fast']:.3g} m/s, crosses that much of the {est['kernel_reach']:.4g} m "
+                   "narrowest kernel per "
                    f"coupling interval of {t.coupling_time:.3g} s); allowed: <= {max(k_max, 1)} steps")
     if est["drag_number"] > DRAG_NUMBER_LIMIT:
         k_max = int(DRAG_NUMBER_LIMIT / (est["drag_rate"] * t.dt))
@@ -216,7 +218,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
     state = placed.data
     if x_offset:
         state.x[:, 0] = np.mod(state.x[:, 0] + x_offset, col.width)
-    grid = fluid_grid(col, period, cfg["cell_size"])
+    grid = fluid_grid(col, period, cfg["fluid_cell_size"])
     bad = problems(study, state, col, grid, t, None, placed.bed_bottom)  # grid first: the estimates need it
     est = None if bad else estimates(state, placed.liquid, study, grid, law, t)
     bad = bad or problems(study, state, col, grid, t, est, placed.bed_bottom)
@@ -247,7 +249,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         "grid": {"lo": list(grid.lo), "hi": list(grid.hi), "zlo": grid.zlo, "zhi": grid.zhi, "n": list(grid.n),
                  "periodic": list(grid.periodic)},
         "fluid": {"rho": rho, "mu": mu, "law": law, "gravity": [0.0, -physics.GRAVITY, 0.0], "every": t.every,
-                  "eps_min": EPS_MIN},
+                  "eps_min": EPS_MIN, "kernel": cfg["kernel_width"]},
         "timestep": t.dt, "steps": t.steps, "dump_every": t.dump_every, "restart_every": t.restart_every,
         "restart": "restart/settle.{step}.restart", "fluid_state": "restart/settle.{step}.fluid.npz",
         "frames": {"atoms": atoms_pattern.replace("*", "{step}"), "pairs": pairs_pattern.replace("*", "{step}"),
@@ -274,7 +276,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         "grid": {"cells": list(grid.n), "cell_size": [float(h) for h in grid.h], "slab": period,
                  "periodic": "x", "walls": "floor, water surface"},
         "fluid": {"law": law, "drag_model": cfg["drag_model"], "model_type": "B", "density": rho, "viscosity": mu,
-                  "eps_min": EPS_MIN},
+                  "eps_min": EPS_MIN, "kernel_diameters": cfg["kernel_width"]},
         "coupling": {"interval_steps": t.every, "time": t.coupling_time, "drag_number_limit": DRAG_NUMBER_LIMIT,
                      "particle_cfl_limit": PARTICLE_CFL_LIMIT},
         "timing": {"dt": t.dt, "steps": t.steps, "end_time": t.steps * t.dt, "dump_every": t.dump_every,
@@ -284,9 +286,9 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
                                      f"{FLOOR_CLEARANCE_DIAMETERS:g} largest diameter of the floor (the first granule "
                                      "reaches the floor); the last frame if none does by end_time",
                         "floor_clearance": FLOOR_CLEARANCE_DIAMETERS * d_max, "frames_index": "post/frames.csv"},
-        "limitation": "granules smaller than a cell settle almost like their particles (docs/settling.md: a rigid "
-                      "cluster of 93 fines settles 1.06 x one fine at 6 mm cells, envelope estimate 2.4 x): size "
-                      "separation is weak at this grid",
+        "limitation": "one fluid cell spans the periodic slab, so no fluid passes a granule along z: a granule thinner "
+                      "than the slab settles like a broadside cylinder of its width (docs/settling.md: a rigid cluster "
+                      "of 93 fines settles 1.38 x one fine, 0.58 x its envelope sphere, 1.06 x the cylinder estimate)",
     }
     frame = {"atoms": atoms_pattern.replace("*", "0"), "pairs": pairs_pattern.replace("*", "0")}
     return Plan(
