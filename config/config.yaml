@@ -79,7 +79,9 @@ settle:                        # liquid settling, CFDEM case (scene `settle --ba
   drag_model: DiFeliceDrag     # CFDEM's settlingTestMPI choice; SchillerNaumannDrag settles fines ~7 % faster
   model_type: B                # as the tutorial; A / Bfull add gradPForce + viscForce
   coupling_interval: 100       # DEM steps per exchange: coupling time 5e-4 s at dt 5e-6 s
-  cell_size: 6.0e-3            # m = 3 seed diameters (the `divided` void-fraction limit)
+  cell_size: 6.0e-3            # m = 3 seed diameters (the `divided` void-fraction limit; CFDEM case)
+  fluid_cell_size: 1.0e-3      # m, embedded backend: finer than a granule (docs/settling.md)
+  kernel_width: 3.0            # particle diameters each particle is averaged over (embedded backend)
   cfd_timestep: 5.0e-4         # s = the coupling time (no CFD sub-steps)
   ranks: 1                     # MPI ranks of the coupled run (split along x)
   end_time: 1.5                # s
