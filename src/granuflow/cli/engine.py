@@ -107,3 +107,29 @@ def bench_timestep(config: Path, fill: float, liquid: float, fractions: str, np:
 
     ks = [float(k) for k in fractions.split(",") if k.strip()]
     click.echo(run_benchmark(config, fill, liquid, ks, workdir, out, np=np), nl=False)
+
+
+@bench.command("accuracy")
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option("--fill", "fill", type=float, required=True, help="Fill level f of the bed to granulate.")
+@click.option("--liquid", type=float, required=True, help="Liquid content L on the seeds.")
+@click.option("--vary", "vary", multiple=True, required=True,
+              help="One variant: key=value[;key=value] with dotted config keys, e.g. liquid.max_separation_ratio=1.5, "
+                   "drum.rotation=moving_mesh, drum.thickness=0.01, engine.np=2 (repeat for more variants).")
+@click.option("--revolutions", type=float, default=None, help="Override drum.revolutions for every run.")
+@click.option("--scatter", type=click.Choice(["np", "seed"]), default="np",
+              help="Run-to-run scatter: the reference on another MPI decomposition, or from another insertion seed.")
+@click.option("--np", "np", type=click.IntRange(min=1), default=1, help="MPI ranks per run (unless a variant sets engine.np).")
+@click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Where the decks and runs go.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the table here (.md or .csv).")
+def bench_accuracy(config: Path, fill: float, liquid: float, vary: tuple[str, ...], revolutions: float | None,
+                   scatter: str, np: int, workdir: Path, out: Path | None) -> None:
+    """What each cost choice costs (wall time, particle-steps/s) and changes (every network method's GSD
+    vs the reference, against the run-to-run scatter), one choice at a time."""
+    from granuflow.bench.accuracy import Variant, run_benchmark, table_markdown
+
+    variants = [Variant.parse(v) for v in vary]
+    res = run_benchmark(config, fill, liquid, variants, workdir, out, revolutions=revolutions, np=np, scatter=scatter)
+    click.echo(table_markdown(res), nl=False)

@@ -1,0 +1,45 @@
+"""Accuracy benchmark: one choice at a time against the reference and its scatter (real engine, tiny)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import SMOKE, SMOKE_FILL, SMOKE_LIQUID
+
+from granuflow.bench.accuracy import Variant, apply, needs_own_fill, run_benchmark, table_markdown
+from granuflow.config import load
+from granuflow.errors import ConfigError
+from granuflow.io.tables import read_csv
+
+
+def test_variants_parse_validate_and_know_their_fill():
+    v = Variant.parse("liquid.max_separation_ratio=1.5; drum.rotation=moving_mesh")
+    assert v.overrides == {"liquid.max_separation_ratio": 1.5, "drum.rotation": "moving_mesh"}
+    assert not needs_own_fill(v.overrides)
+    assert needs_own_fill({"drum.thickness": 0.01})
+    with pytest.raises(ConfigError, match="key=value"):
+        Variant.parse("liquid.max_separation_ratio")
+    study = load(SMOKE)
+    with pytest.raises(ConfigError, match="not a config key"):
+        apply(study, {"liquid.no_such_key": 1}, None)
+    with pytest.raises(ConfigError, match="liquid.max_separation_ratio"):
+        apply(study, {"liquid.max_separation_ratio": -3}, None)  # the schema's range, named
+    assert apply(study, {"seed": 8}, 0.02)["drum"]["revolutions"] == 0.02
+
+
+def test_accuracy_bench_compares_every_method_with_reference_and_scatter(tmp_path):
+    variants = [Variant.parse("liquid.max_separation_ratio=1.5"), Variant.parse("drum.thickness=0.006")]
+    res = run_benchmark(SMOKE, SMOKE_FILL, SMOKE_LIQUID, variants, tmp_path / "w", tmp_path / "t.csv",
+                        revolutions=0.02)
+    t = read_csv(tmp_path / "t.csv")
+    labels = ["reference", "scatter (np)", "liquid.max_separation_ratio=1.5", "drum.thickness=0.006"]
+    assert sorted(set(t["variant"])) == sorted(labels)
+    assert set(t["method"]) == {"component zeta 0.6", "leiden gamma 1"}
+    assert np.all(t["wall_s"] > 0) and np.all(t["rate"] > 0)
+    assert (tmp_path / "w" / "fill_v1").is_dir() and not (tmp_path / "w" / "fill_v0").exists()
+    runs = res["runs"]
+    # a thicker slab is a bigger bed; a longer bridge cut-off keeps more bridges
+    assert runs["drum.thickness=0.006"]["particles"] > runs["reference"]["particles"]
+    assert runs["liquid.max_separation_ratio=1.5"]["bridges"] > runs["reference"]["bridges"]
+    assert np.all(np.isfinite(t["w1_log"][t["variant"] != "reference"]))
+    assert "| variant |" in table_markdown(res)
