@@ -133,3 +133,25 @@ def bench_accuracy(config: Path, fill: float, liquid: float, vary: tuple[str, ..
     variants = [Variant.parse(v) for v in vary]
     res = run_benchmark(config, fill, liquid, variants, workdir, out, revolutions=revolutions, np=np, scatter=scatter)
     click.echo(table_markdown(res), nl=False)
+
+
+@bench.command("scaling")
+@click.argument("config", type=click.Path(path_type=Path))
+@click.option("--fills", default="0.04,0.08,0.16", show_default=True, help="Comma-separated fill levels.")
+@click.option("--np", "nps", default="1,2", show_default=True, help="Comma-separated MPI rank counts.")
+@click.option("--steps", type=click.IntRange(min=1), default=20000, show_default=True,
+              help="Granulation steps per run (the rate is LIGGGHTS's loop time of that run).")
+@click.option("--liquid", type=float, default=None, help="Liquid content (default: the sweep's first).")
+@click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), required=True,
+              help="Where the fills and decks go (a finished fill there is reused).")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Write the table here (.md or .csv).")
+def bench_scaling(config: Path, fills: str, nps: str, steps: int, liquid: float | None, workdir: Path,
+                  out: Path | None) -> None:
+    """Particle-steps per second of the granulate deck against particle count and ranks, the fitted
+    model, and the study's projected granulation cost."""
+    from granuflow.bench.scaling import run_benchmark, table_markdown
+
+    res = run_benchmark(config, [float(f) for f in fills.split(",")], [int(n) for n in nps.split(",")], steps,
+                        workdir, out, liquid)
+    click.echo(table_markdown(res), nl=False)
