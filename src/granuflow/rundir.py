@@ -144,7 +144,11 @@ class Manifest:
                       "bridge_model": model, "run": plan, "sieve_series_mm": tuple(m.sieve_series_mm)})
 
     def same_deck(self, other: "Manifest") -> bool:
+        """Where the config file lay (its path) is provenance, not identity: the same keys and values
+        given as another path (absolute, from another directory) still resume the run."""
         a, b = self.to_json(), other.to_json()
+        for m in (a, b):
+            m["config"].pop("path", None)
         return all(a[k] == b[k] for k in self.IDENTITY)
 
 

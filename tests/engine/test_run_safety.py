@@ -126,3 +126,15 @@ def test_render_refuses_to_replace_a_completed_run(smoke_study, fill_run, granul
     assert (done / "post/final.atoms").exists()  # nothing deleted
     render(smoke_study, "fill", Point(SMOKE_FILL), done, force=True)
     assert not (done / "post").exists()
+
+
+def test_render_of_the_same_config_by_another_path_keeps_the_run(smoke_study, fill_run, tmp_path, monkeypatch):
+    import shutil
+
+    done = tmp_path / "done"
+    shutil.copytree(fill_run, done)
+    monkeypatch.chdir(tmp_path)  # the same file, named from another directory
+    again = config.load(os.path.relpath(Path(smoke_study.path).resolve(), tmp_path))
+    assert str(again.path) != str(smoke_study.path)
+    render(again, "fill", Point(SMOKE_FILL), done)  # identical deck: kept with its products, no error
+    assert (done / "run.complete.json").exists() and (done / "post/final.data").exists()
