@@ -31,6 +31,7 @@ rule all:
     input:
         granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json", fill=FILLS, liquid=LIQUIDS),
         network=network_gsds(),
+        over_time=over_time_tables(),
         sieve=sieve_gsds(),
         settle=settle_gsds(),
         settle_cases=expand(f"{RESULTS}/settle-cfdem/f{{fill}}_L{{liquid}}/check.txt", fill=FILLS, liquid=LIQUIDS),

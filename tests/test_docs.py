@@ -29,5 +29,5 @@ def test_snakemake_plans_the_smoke_sweep():
     res = subprocess.run(["snakemake", "-n", "--configfile", "config/smoke.yaml", "--forceall"], cwd=ROOT,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr[-2000:]
-    for rule in ("run_fill", "run_granulate", "detect_granules", "run_sieve"):
+    for rule in ("run_fill", "run_granulate", "detect_granules", "granules_over_time", "run_sieve", "run_settle"):
         assert rule in res.stdout

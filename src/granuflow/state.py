@@ -89,15 +89,25 @@ class ParticleState:
     def rows_of(self, ids: np.ndarray) -> np.ndarray:
         """Row index of each atom id; raises DumpError for ids not in this frame."""
         ids = np.asarray(ids, np.int64)
-        order = np.argsort(self.id, kind="stable")
-        sorted_ids = self.id[order]
-        pos = np.searchsorted(sorted_ids, ids)
-        pos = np.clip(pos, 0, len(sorted_ids) - 1)
-        found = sorted_ids[pos] == ids if len(sorted_ids) else np.zeros(ids.shape, bool)
-        if not np.all(found):
-            missing = np.unique(ids[~found])[:5]
-            raise DumpError(f"pair ids {missing.tolist()} are not in the atom frame at step {self.timestep}")
-        return order[pos]
+        own = np.asarray(self.id, np.int64)
+        top = int(own.max(initial=0))
+        if len(own) and int(own.min()) >= 0 and top <= 4 * len(own) + 1024:
+            # ids 1..N (LIGGGHTS): a table id -> row, one gather (binary search is ~30x slower)
+            table = np.full(top + 2, -1, np.int64)
+            table[own] = np.arange(len(own))
+            rows = table.take(np.clip(ids, -1, top + 1))
+            found = rows >= 0
+            if found.all():
+                return rows
+        else:
+            order = np.argsort(own, kind="stable")
+            sorted_ids = own[order]
+            pos = np.clip(np.searchsorted(sorted_ids, ids), 0, max(len(sorted_ids) - 1, 0))
+            found = sorted_ids[pos] == ids if len(sorted_ids) else np.zeros(ids.shape, bool)
+            if found.all():
+                return order[pos]
+        missing = np.unique(ids[~found])[:5]
+        raise DumpError(f"pair ids {missing.tolist()} are not in the atom frame at step {self.timestep}")
 
     def volume(self) -> np.ndarray:
         return physics.particle_volume(self.radius)

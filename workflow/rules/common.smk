@@ -29,7 +29,7 @@ wildcard_constraints:
     fill=r"[0-9.]+",
     liquid=r"[0-9.]+",
     frame="start|final",
-    method="component|leiden",
+    method="component|leiden|cpm",
     param=r"[0-9.]+",
 
 
@@ -40,13 +40,19 @@ def scene_hash(scene, backend=None):
 
 def method_params():
     return [("component", f"{z:g}") for z in ANALYSIS["component_zetas"]] + [
-        ("leiden", f"{g:g}") for g in ANALYSIS["leiden_resolutions"]]
+        ("leiden", f"{g:g}") for g in ANALYSIS["leiden_resolutions"]] + [
+        ("cpm", f"{c:g}") for c in ANALYSIS["cpm_resolutions"]]
 
 
 def network_gsds():
     return [f"{RESULTS}/granules/{frame}/{method}_{param}/f{fill}_L{liquid}/gsd.csv"
             for frame in ANALYSIS["frames"] for method, param in method_params()
             for fill in FILLS for liquid in LIQUIDS]
+
+
+def over_time_tables():
+    return [f"{RESULTS}/over_time/{method}_{param}/f{fill}_L{liquid}/over_time.csv"
+            for method, param in method_params() for fill in FILLS for liquid in LIQUIDS]
 
 
 def sieve_gsds():

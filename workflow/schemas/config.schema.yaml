@@ -280,6 +280,13 @@ properties:
         items: {type: number, exclusiveMinimum: 0, maximum: 100}
         default: [0.5, 1.0, 1.5]
         unit: "-"
+      cpm_resolutions:
+        description: "Community detection with the resolution-limit-free constant Potts model (Leiden, method `cpm`): bridge weight per particle pair in units of two fines' contact capillary force. 0.01: size-independent GSD (docs/bench/size_independence.md); [] to skip."
+        type: array
+        uniqueItems: true
+        items: {type: number, exclusiveMinimum: 0, maximum: 100}
+        default: [0.01]
+        unit: "-"
       leiden_seeds:
         description: Leiden runs with consecutive seeds (from `seed`); more than one gives a consensus and the seed-to-seed NMI.
         type: integer

@@ -32,6 +32,15 @@ log = logging.getLogger(__name__)
 #: Pairs handled per call of the force kernel, to bound temporary memory (~0.4 GB at this size).
 CHUNK = 400_000
 
+#: The pair-dump columns the network needs: ids and LIGGGHTS's gap (pairs_from_dump), positions
+#: (io.dump.check_pair_positions); edge weight ``pair`` adds the force (pair_dump_columns).
+PAIR_DUMP_COLUMNS = ("id_i", "id_j", "x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "delta")
+
+
+def pair_dump_columns(weight: str = "bridge") -> tuple[str, ...]:
+    """The pair-dump columns to read for a network weighted by ``weight`` (EDGE_WEIGHTS)."""
+    return PAIR_DUMP_COLUMNS + (("fx", "fy", "fz") if weight == "pair" else ())
+
 
 @dataclass
 class BridgeNetwork:
@@ -70,14 +79,40 @@ def canonical_pairs(i: np.ndarray, j: np.ndarray, *extra: np.ndarray):
     a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
     n = int(b.max(initial=0)) + 1
     keep = a != b
-    key = _pair_key(a, b, n)[keep]
+    key = _pair_key(a, b, n)
+    del a, b
+    if not keep.all():
+        key = key[keep]
+    else:
+        keep = None
     # sort + neighbour test: numpy 2's hash-based np.unique is ~8x slower here
-    order = np.argsort(key, kind="stable") if extra else None
-    key = key[order] if extra else np.sort(key)
-    first = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, bool)
-    key = key[first]
-    out = _split_key(key, n)
-    return out + tuple(np.asarray(e)[keep][order][first] for e in extra) if extra else out
+    if not extra:
+        key = np.sort(key)
+        first = np.r_[True, key[1:] != key[:-1]] if len(key) else np.zeros(0, bool)
+        return _split_key(key[first] if not first.all() else key, n)
+    if len(key) < 2 or np.all(key[1:] > key[:-1]):  # already sorted, no duplicates (one pass)
+        order = None
+    else:
+        order = np.argsort(key)  # quicksort, ~2x faster than stable: the same order without duplicates
+        key = key[order]
+        first = np.r_[True, key[1:] != key[:-1]]
+        if not first.all():  # duplicates: the first occurrence is kept, which needs the stable order
+            order = np.argsort(key := _pair_key_of(i, j, n, keep), kind="stable")
+            key = key[order]
+            first = np.r_[True, key[1:] != key[:-1]]
+            return _split_key(key[first], n) + tuple(_rows(e, keep)[order][first] for e in extra)
+    extra = tuple(_rows(e, keep) for e in extra)
+    return _split_key(key, n) + (extra if order is None else tuple(e[order] for e in extra))
+
+
+def _rows(values, keep) -> np.ndarray:
+    values = np.asarray(values)
+    return values if keep is None else values[keep]
+
+
+def _pair_key_of(i, j, n, keep) -> np.ndarray:
+    a, b = np.minimum(i, j).astype(np.int64), np.maximum(i, j).astype(np.int64)
+    return _rows(_pair_key(a, b, n), keep)
 
 
 def _pair_key(a: np.ndarray, b: np.ndarray, n: int) -> np.ndarray:

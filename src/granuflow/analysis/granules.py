@@ -22,6 +22,10 @@ BACKENDS = ("igraph", "leidenalg")
 #: and Barthelemy 2007) or the constant Potts model (CPM, resolution-limit-free: a community holds
 #: while its bridge weight per particle pair exceeds the resolution, in units of the weight scale).
 OBJECTIVES = ("modularity", "cpm")
+#: Default resolution per objective. CPM 0.01 (a bridge weight per pair, in two fines' contact capillary
+#: forces): size-independent d50 and planted ARI 0.86-0.90 at 1-9x the bed (docs/bench/size_independence.md);
+#: at 1 it leaves ~95 % of the particles single.
+DEFAULT_RESOLUTION = {"modularity": 1.0, "cpm": 0.01}
 #: Partition.param prefix per objective.
 _SYMBOL = {"modularity": "gamma", "cpm": "cpm"}
 

@@ -63,7 +63,7 @@ def parse_frames(spec: str | None, n: int) -> list[int]:
 
 
 def over_time(run_dir: str | Path, methods: list[tuple[str, dict]], frames: str | None = None,
-              overrides: dict | None = None) -> tuple[dict[str, np.ndarray], list]:
+              overrides: dict | None = None, weight: str = "bridge") -> tuple[dict[str, np.ndarray], list]:
     """The per-frame summary of every (method, detect arguments) and the per-frame GSDs
     [(frame, step, revolutions, result)], each dump read once for all methods."""
     run_dir = Path(run_dir)
@@ -78,7 +78,7 @@ def over_time(run_dir: str | Path, methods: list[tuple[str, dict]], frames: str 
         if name in manifest.run.frames and manifest.run.frames[name]["pairs"]:
             pairs = run_dir / manifest.run.frames[name]["pairs"]
         inp = dataclasses.replace(base, atoms=path, pairs=pairs, frame_name=name)
-        state, net = load_network(inp)
+        state, net = load_network(inp, weight=weight)
         revolutions = max(step - manifest.run.step_offset, 0) * manifest.run.timestep / period
         for method, args in methods:
             res = find_granules(state, net, method, inp, **args)

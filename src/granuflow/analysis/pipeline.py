@@ -18,7 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from granuflow import physics
-from granuflow.analysis.bridges import BridgeModel, BridgeNetwork, network_from_state, with_weight
+from granuflow.analysis.bridges import (
+    BridgeModel,
+    BridgeNetwork,
+    network_from_state,
+    pair_dump_columns,
+    with_weight,
+)
 from granuflow.analysis.granules import Partition, detect
 from granuflow.analysis.gsd import GranuleTable, continuous_gsd, granule_table, gsd_rows, seed_mask, write_gsd
 from granuflow.errors import DumpError
@@ -115,17 +121,19 @@ def frame_input(target: str | Path, frame: str | int | None = None, pairs: str |
 
 
 def load_frame(atoms: str | Path, pairs: str | Path | None = None, frame: int = -1,
-               pair_keywords=DEFAULT_PAIR_KEYWORDS, density: float | None = None
-               ) -> tuple[ParticleState, Frame | None]:
+               pair_keywords=DEFAULT_PAIR_KEYWORDS, density: float | None = None,
+               pair_columns=None) -> tuple[ParticleState, Frame | None]:
     """The atom state of frame ``frame`` and, if a pair dump is given, its frame at the same step,
     checked to list the atoms where the atom frame has them (io.dump.check_pair_positions): this
-    is where both files are known, so the error can name them."""
+    is where both files are known, so the error can name them. Of the pair dump only
+    ``pair_columns`` are read if given (None: all; load_network reads what the network needs,
+    bridges.pair_dump_columns: 9 of the 33 columns, a fifth of the memory)."""
     atom_frame = AtomDumpReader(atoms)[frame]
     if not atom_frame.has("liquid"):
         raise DumpError(f"{atoms}: frame {atom_frame.index} has no liquid column (f_surfaceLiquidContent[0]); "
                         "without it no bridge can form: dump it with the atoms")
     state = state_from_frame(atom_frame, density)
-    pair_frame = PairDumpReader(pairs, pair_keywords).frame_at_step(state.timestep) if pairs else None
+    pair_frame = PairDumpReader(pairs, pair_keywords).frame_at_step(state.timestep, pair_columns) if pairs else None
     if pair_frame is not None:
         check_pair_positions(pair_frame, atom_frame)
     return state, pair_frame
@@ -233,7 +241,7 @@ def load_network(inp: FrameInput, pair_keywords=DEFAULT_PAIR_KEYWORDS, density=N
                  ) -> tuple[ParticleState, BridgeNetwork]:
     """The state of one frame and its bridge network (pairs from the pair dump if given, else KD-tree),
     weighted by ``weight`` (bridges.EDGE_WEIGHTS; bridge = the study's |F_cap + F_visc|)."""
-    state, pair_frame = load_frame(inp.atoms, inp.pairs, inp.frame, pair_keywords, density)
+    state, pair_frame = load_frame(inp.atoms, inp.pairs, inp.frame, pair_keywords, density, pair_dump_columns(weight))
     net = network_from_state(state, inp.model, pair_frame)
     return state, net if weight == "bridge" else with_weight(net, weight, pair_frame, state)
 

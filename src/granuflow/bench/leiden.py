@@ -10,8 +10,6 @@ iterations buy nothing a GSD can show. Timed: the Leiden call with Morton renumb
 from __future__ import annotations
 
 import itertools
-import shutil
-import tempfile
 import time
 from pathlib import Path
 
@@ -25,16 +23,9 @@ from granuflow.analysis.pipeline import frame_input, load_network
 def _network(atoms, pairs, particles, seed):
     if atoms is not None:
         return (*load_network(frame_input(atoms, None, pairs)), str(atoms))
-    from granuflow.bench.network import synthetic_packing, write_atom_dump
+    from granuflow.bench.network import synthetic_network
 
-    work = Path(tempfile.mkdtemp(prefix="granuflow-bench-leiden-"))
-    try:
-        box, table = synthetic_packing(particles, seed)
-        path = work / "atoms.dump"
-        write_atom_dump(path, box, table)
-        state, net = load_network(frame_input(path))
-    finally:
-        shutil.rmtree(work, ignore_errors=True)
+    state, net, _ = synthetic_network(particles, seed)
     return state, net, f"synthetic packing, seed {seed}"
 
 

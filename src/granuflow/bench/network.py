@@ -88,6 +88,22 @@ def _packing(cells, n_particles, seed_fraction, seed):
     return Box([0, 0, 0], length, (True, True, True)), table, int(np.prod(shape))
 
 
+def synthetic_network(n_particles: int, seed: int = 0):
+    """(state, bridge network, frame input) of the packing, through the CLI's dump path."""
+    from granuflow.analysis.pipeline import frame_input, load_network
+
+    work = Path(tempfile.mkdtemp(prefix="granuflow-bench-packing-"))
+    try:
+        box, table = synthetic_packing(n_particles, seed)
+        path = work / "atoms.dump"
+        write_atom_dump(path, box, table)
+        inp = frame_input(path)
+        state, net = load_network(inp)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return state, net, inp
+
+
 def write_atom_dump(path, box, table):
     """The packing as a LIGGGHTS atom dump (ids and types as integers, the rest %g)."""
     write_dump(path, "ATOMS", [(0, box, ATOM_COLUMNS, table)], fmt=["%d", "%d"] + ["%g"] * 12)
@@ -145,7 +161,7 @@ def _load_average() -> str:
 # ---------------------------------------------------------------- the benchmark
 def _analyse_once(inp, seed, work) -> tuple[list, dict]:
     """One pass of every stage, timed; returns the stage rows and what the table reports."""
-    from granuflow.analysis.bridges import bridge_network, pairs_from_dump, pairs_from_state
+    from granuflow.analysis.bridges import PAIR_DUMP_COLUMNS, bridge_network, pairs_from_dump, pairs_from_state
     from granuflow.analysis.granules import detect
     from granuflow.analysis.gsd import granule_table, seed_mask
     from granuflow.analysis.pipeline import GranuleResult, fine_diameter_mm, load_frame, write_granules
@@ -153,7 +169,7 @@ def _analyse_once(inp, seed, work) -> tuple[list, dict]:
     atoms, pairs, model = inp.atoms, inp.pairs, inp.model
     timer = StageTimer()
     with timer.stage("read atom dump" + (" + pair dump" if pairs else "")):
-        state, pair_frame = load_frame(atoms, pairs, 0, DEFAULT_PAIR_KEYWORDS)
+        state, pair_frame = load_frame(atoms, pairs, 0, DEFAULT_PAIR_KEYWORDS, pair_columns=PAIR_DUMP_COLUMNS)
     with timer.stage("candidate pairs (" + ("pair-dump ids" if pairs else "KD-tree per size class") + ")"):
         i, j, gap = pairs_from_dump(pair_frame, state) if pairs else (*pairs_from_state(state, model), None)
     del pair_frame

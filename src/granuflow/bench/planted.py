@@ -393,9 +393,10 @@ def bed_facts(state, truth, net) -> dict:
 
 def score_bed(state, pairs, truth, net, *, weights=("bridge", "pair", "capillary"), zetas=ZETAS,
               gammas=GAMMAS, cpm=CPM_RESOLUTIONS, n_seeds: int = 3, seed: int = 0,
-              model: BridgeModel | None = None) -> list[dict]:
+              model: BridgeModel | None = None, keep_labels: bool = False) -> list[dict]:
     """One row per (method, objective, param, weight): ARI mean and sd over Leiden seeds (one
-    value for components), and the mean number of multi-particle granules found."""
+    value for components), and the mean number of multi-particle granules found (with
+    ``keep_labels``, also each run's labels)."""
     model = model or BridgeModel.study()
     r_f = float(state.radius.min())
     scale = float(physics.contact_capillary_force(r_f, r_f, model.surface_tension, model.theta))
@@ -414,7 +415,7 @@ def score_bed(state, pairs, truth, net, *, weights=("bridge", "pair", "capillary
             found = [int(np.sum(np.bincount(labels) > 1)) for labels in runs]
             rows.append({"method": method, "objective": objective, "param": param, "weight": kind,
                          "ari": float(np.mean(scores)), "ari_sd": float(np.std(scores)),
-                         "granules": float(np.mean(found))})
+                         "granules": float(np.mean(found)), **({"labels": runs} if keep_labels else {})})
     return rows
 
 

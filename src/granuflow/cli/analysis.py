@@ -79,10 +79,12 @@ def bridges(target, frame, pairs, pair_keywords, density, model_overrides, seed_
 @TARGET
 @frame_options
 @model_options
-@click.option("--method", type=click.Choice(["component", "leiden"]), default="leiden", help="Granule definition.")
+@click.option("--method", type=click.Choice(["component", "leiden", "cpm"]), default="leiden",
+              help="Granule definition (cpm = leiden with --objective cpm).")
 @click.option("--param", type=float, default=None, help="The method's parameter: zeta (component) or gamma (leiden).")
 @click.option("--zeta", type=float, default=None, help="component: fraction of weakest bridges dropped [-] (default 0.6).")
-@click.option("--resolution", type=float, default=None, help="leiden: modularity resolution gamma [-] (default 1).")
+@click.option("--resolution", type=float, default=None,
+              help="leiden: modularity resolution gamma [-] (default 1; with --objective cpm: 0.01).")
 @click.option("--seed", type=int, default=0, help="leiden: random seed (first of --n-seeds).")
 @click.option("--n-seeds", type=int, default=1, help="leiden: seeds to run; >1 gives a consensus + NMI.")
 @click.option("--backend", type=click.Choice(["igraph", "leidenalg"]), default="igraph", help="leiden implementation.")
@@ -109,14 +111,18 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
              n_seeds, backend, weight, objective, iterations, seed_type, fine_diameter, frames, plot, vtk, out):
     """Granules of one frame of a run directory (RUN --frame final) or of an atom dump: labels.csv,
     granules.csv, gsd.csv (+ its record gsd.json), gsd_sieve.csv, summary.json (+ gsd.png, granules.vtk) in OUT."""
+    from granuflow.analysis.granules import DEFAULT_RESOLUTION
     from granuflow.analysis.pipeline import find_granules, frame_input, load_network, write_granules
     from granuflow.report.figures import plot_gsd, write_vtk
 
+    if method == "cpm":
+        method, objective = "leiden", "cpm"
     knob = "zeta" if method == "component" else "resolution"
     given = {"zeta": zeta, "resolution": resolution}[knob]
     if param is not None and given is not None and param != given:
         raise click.BadParameter(f"--param {param:g} and --{knob} {given:g} disagree; give one", param_hint="--param")
-    value = param if param is not None else given if given is not None else {"zeta": 0.6, "resolution": 1.0}[knob]
+    default = {"zeta": 0.6, "resolution": DEFAULT_RESOLUTION[objective]}[knob]
+    value = param if param is not None else given if given is not None else default
     if method == "leiden":
         from granuflow.analysis.granules import resolve_iterations
 
@@ -129,7 +135,7 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
 
         if not target.is_dir() or frame is not None:
             raise click.BadParameter("--frames needs a run directory (and no --frame)", param_hint="--frames")
-        table, results = over_time(target, [(method, args)], frames, model_overrides)
+        table, results = over_time(target, [(method, args)], frames, model_overrides, weight)
         point = read_point(target)
         files = write_over_time(table, results, out, f"{method} {results[0][3].partition.param}, {point}")
         click.echo(f"{len(results)} frames from {table['revolutions'][0]:.3g} to {table['revolutions'][-1]:.3g} "
@@ -226,6 +232,50 @@ def bench_leiden(atoms, pairs, particles, iterations, n_seeds, resolution, seed,
     if n_seeds < 2:
         raise click.BadParameter(f"{n_seeds} < 2: the noise floor needs two seeds", param_hint="--seeds")
     click.echo(run_benchmark(counts, n_seeds, resolution, atoms, pairs, particles, seed, out))
+
+
+@bench.command("size")
+@click.option("--particles", default="10000,30000,100000,300000", show_default=True,
+              help="System sizes N of the synthetic packing, comma-separated.")
+@click.option("--seeds", "n_seeds", type=int, default=3, show_default=True,
+              help="Construction seeds per N (0..K-1; Leiden seed = construction seed).")
+@click.option("--iterations", default="auto", show_default=True, help="Leiden iterations (see granules).")
+@click.option("--synthetic/--no-synthetic", default=True, help="Measure the synthetic packings.")
+@click.option("--planted/--no-planted", default=False,
+              help="Also planted beds (real LIGGGHTS) at 1 and k x k times the area: ARI and d50 per size.")
+@click.option("--planted-beds", default="seeds-0.30,all-0.12", show_default=True, help="Planted bed kinds.")
+@click.option("--planted-scales", default="1,2", show_default=True, help="Box width factors k of the planted beds.")
+@click.option("--workdir", type=click.Path(file_okay=False, path_type=Path), default=Path("planted-size"),
+              help="Planted beds go (and are reused from) here.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Write the tables here.")
+@click.option("--csv", type=click.Path(dir_okay=False, path_type=Path), default=None, help="Every run, one row each.")
+def bench_size(particles, n_seeds, iterations, synthetic, planted, planted_beds, planted_scales, workdir, out, csv):
+    """GSD of every network method against system size N: is it a property of the material or of the box?"""
+    from granuflow.analysis.granules import resolve_iterations
+    from granuflow.bench.size import planted_sizes, run_benchmark
+
+    try:
+        sizes = tuple(int(float(v)) for v in particles.split(","))
+        scales = tuple(int(v) for v in planted_scales.split(","))
+    except ValueError:
+        raise click.BadParameter(f"'{particles}' / '{planted_scales}': comma-separated numbers") from None
+    if n_seeds < 1:
+        raise click.BadParameter(f"{n_seeds} < 1", param_hint="--seeds")
+    resolve_iterations(iterations, 0)
+    from granuflow.bench.planted import STANDARD_BEDS
+
+    bad = [b for b in planted_beds.split(",") if b.strip() not in STANDARD_BEDS]
+    if planted and bad:
+        raise click.BadParameter(f"unknown bed(s) {', '.join(bad)}; use {', '.join(STANDARD_BEDS)}",
+                                 param_hint="--planted-beds")
+    text = run_benchmark(sizes, tuple(range(n_seeds)), iterations=iterations, out=out, csv=csv) if synthetic else ""
+    if planted:
+        text += "\n" + planted_sizes(tuple(b.strip() for b in planted_beds.split(",")), scales, workdir,
+                                     n_seeds=n_seeds)
+        if out is not None:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(text)
+    click.echo(text)
 
 
 def read_point(run_dir: Path) -> str:

@@ -5,13 +5,14 @@ that names its columns (``ATOMS`` or ``ENTRIES``). A reader indexes the frames o
 a file lazily (byte offsets of ``ITEM: TIMESTEP``) and parses a frame only when
 asked, in one vectorised call; particle counts may differ between frames.
 Columns are found by the names in each frame's header, in any order. ``.gz``
-files are decompressed into memory once.
+files are decompressed into memory once. ``frame(k, columns)`` reads only some columns,
+in chunks of rows (the analysis reads 9 of a pair dump's 33 this way).
 
 A frame that is truncated, has a line with the wrong number of values or a value that
 is not a finite number (nan, inf: a blown-up run) raises DumpError naming the file, the
 frame (index and step), the line and the column, never a silently shorter or poisoned
-array. So does a corrupt ``.gz`` stream or a frame index past the last. ``state_from_frame``
-refuses atoms outside a periodic box (beyond the wrap tolerance), and
+array (with ``columns``, values that are not read are not checked to be numbers). So
+does a corrupt ``.gz`` stream or a frame index past the last. ``state_from_frame`` refuses atoms outside a periodic box (beyond the wrap tolerance), and
 ``check_pair_positions`` a pair dump whose positions are not the atom dump's.
 """
 
@@ -106,6 +107,7 @@ class Frame:
     header: tuple[str, ...] = ()  # the column names as the file spells them (xu, f_surfaceLiquidContent[0])
     data_offset: int = 0  # byte offset of the first row in the (decompressed) file
     text: bytes = b""  # the header and the first SAMPLE_ROWS rows as written: the printed precision
+    fields: tuple[int, ...] = ()  # the file column of each data column, if only some were read
 
     def __len__(self) -> int:
         return self.data.shape[0]
@@ -144,6 +146,7 @@ class Frame:
         """(relative, absolute) bound on the print rounding of column ``name``: a value v was written
         within rel * |v| + abs of the number it stands for (see _print_resolution)."""
         k = self.columns.index(name)
+        k = self.fields[k] if self.fields else k
         rows = [line.split() for line in self.text.split(b"\n")[9:] if line.strip()]
         return _print_resolution([r[k] for r in rows if len(r) > k])
 
@@ -228,6 +231,50 @@ def _fast_table(block, count: int, ncol: int) -> np.ndarray | None:
     return df.to_numpy()
 
 
+#: Text parsed per call when only some columns are read (DumpReader.frame(k, columns)): bounds
+#: the text and the table held at once; polars' per-call cost is ~1 % at this size.
+CHUNK_BYTES = 64 << 20
+
+
+def _fast_columns(block, ncol: int, keep: list[int]) -> tuple[int, list[np.ndarray]] | None:
+    """(rows, one array per column in ``keep``) of a block of whole rows, or None where the numpy
+    path must decide. Polars parses only the kept columns; that every row has exactly ``ncol``
+    single-space separated values (else a projection would shift them silently) is checked
+    by the count of spaces, a null-free last column and, after a trailing space, an empty extra one."""
+    if len(block) < FAST_PARSER_MIN_BYTES:
+        return None
+    try:
+        import polars as pl
+    except ImportError:
+        return None
+    nl = block.find(b"\n")
+    first = block[:nl] if nl > 0 else None
+    if not first:
+        return None
+    trailing = first.endswith(b" ")
+    width = ncol + trailing
+    if len(first.split(b" ")) != width:
+        return None
+    wanted = sorted(set(keep) | {ncol - 1} | ({ncol} if trailing else set()))
+    try:
+        df = pl.read_csv(block, has_header=False, separator=" ", quote_char=None, columns=wanted,
+                         schema={f"c{k}": pl.Float64 for k in range(width)})
+    except Exception:  # noqa: BLE001 - decided (and reported) by the numpy path
+        return None
+    rows = df.height
+    text = np.frombuffer(block, np.uint8)
+    step = 1 << 20  # in pieces that stay in cache: ~10x faster than one comparison of the whole
+    spaces = sum(np.count_nonzero(text[s:s + step] == 32) for s in range(0, len(text), step))
+    if spaces != rows * (width - 1) or df.get_column(f"c{ncol - 1}").null_count():
+        return None
+    if trailing and df.get_column(f"c{ncol}").null_count() != rows:
+        return None
+    out = [df.get_column(f"c{k}") for k in keep]
+    if any(c.null_count() for c in out):
+        return None
+    return rows, [c.to_numpy() for c in out]
+
+
 # ---------------------------------------------------------------- readers
 class DumpReader:
     """Lazy multi-frame reader of one LIGGGHTS text dump; subclasses say how columns are named."""
@@ -260,13 +307,37 @@ class DumpReader:
     def _frame_offsets(self) -> list[int]:
         if self._offsets is None:
             buf, marker, out, pos = self._buffer(), b"ITEM: TIMESTEP", [], 0
-            while (pos := buf.find(marker, pos)) >= 0:
-                out.append(pos)
-                pos += len(marker)
+            while pos < len(buf):  # by windows, whose pages are released (a pair dump can be 0.5 GB)
+                stop = min(len(buf), pos + CHUNK_BYTES)
+                hit = buf.find(b"I", pos, stop)  # memchr: ~3x faster than finding the marker
+                self._release(pos, stop if hit < 0 else hit)
+                if hit < 0:
+                    pos = stop
+                elif buf[hit:hit + len(marker)] == marker:
+                    out.append(hit)
+                    pos = hit + len(marker)
+                else:
+                    pos = hit + 1
             if not out:
                 raise DumpError(f"{self.path}: no 'ITEM: TIMESTEP' found; not a LIGGGHTS dump")
             self._offsets = out
         return self._offsets
+
+    def _next_marker(self, lo: int, hi: int) -> int:
+        """Offset of the first 'ITEM: TIMESTEP' starting in bytes lo..hi, or -1."""
+        buf, marker = self._buffer(), b"ITEM: TIMESTEP"
+        while (hit := buf.find(b"I", lo, hi)) >= 0:  # memchr: no number holds an 'I' (but INF)
+            if buf[hit:hit + len(marker)] == marker:
+                return hit
+            lo = hit + 1
+        return -1
+
+    def _release(self, lo: int, hi: int) -> None:
+        """Drop the mapped pages of bytes lo..hi from this process's RSS (they stay in the page cache)."""
+        buf = self._buffer()
+        if hi > lo and isinstance(buf, mmap.mmap) and hasattr(buf, "madvise"):
+            lo -= lo % mmap.PAGESIZE
+            buf.madvise(mmap.MADV_DONTNEED, lo, hi - lo)
 
     def __len__(self) -> int:
         return len(self._frame_offsets())
@@ -276,6 +347,12 @@ class DumpReader:
             yield self[k]
 
     def __getitem__(self, k: int) -> Frame:
+        return self.frame(k)
+
+    def frame(self, k: int, columns=None) -> Frame:
+        """Frame k; with ``columns`` (names), only those of them the frame has, read in chunks of
+        CHUNK_BYTES: the memory of the table read, not of the file. Every row is checked to have
+        all its values; only the values read are checked to be finite numbers."""
         offsets = self._frame_offsets()
         n = len(offsets)
         if not -n <= k < n:
@@ -283,16 +360,22 @@ class DumpReader:
             raise DumpError(f"{self.path}: no frame {k}; it has {n} frame{'s' if n > 1 else ''} ({span})")
         k = range(n)[k]  # negative indices
         end = offsets[k + 1] if k + 1 < n else len(self._buffer())
-        return self._parse(k, offsets[k], end)
+        return self._parse(k, offsets[k], end) if columns is None else self._parse_columns(k, offsets[k], end, columns)
 
     def timesteps(self) -> list[int]:
         return [self._header(k, off)[0] for k, off in enumerate(self._frame_offsets())]
 
-    def frame_at_step(self, step: int) -> Frame:
+    def frame_at_step(self, step: int, columns=None) -> Frame:
+        if columns is not None and self._offsets is None:
+            # the first frame, if it is at ``step`` (a pair dump of one frame): read without first
+            # scanning the whole file for frames; its end is found while reading it
+            first = self._next_marker(0, len(self._buffer()))
+            if first >= 0 and self._header(0, first)[0] == step:
+                return self._parse_columns(0, first, None, columns)
         steps = self.timesteps()
         if step not in steps:
             raise DumpError(f"{self.path}: no frame at step {step}; steps are {steps[:3]}...{steps[-3:]}")
-        return self[steps.index(step)]
+        return self.frame(steps.index(step), columns)
 
     # -- parsing
     def _line_no(self, offset: int) -> int:
@@ -367,14 +450,71 @@ class DumpReader:
         return Frame(self.path, k, step, box, self.column_names(header_cols), data, tuple(header_cols),
                      data_start, bytes(buf[start:sample_end]))
 
-    def _check_finite(self, k, step, data_start, block, header_cols, data):
-        """Error path (or a sum that overflowed): the first row and column holding nan or inf."""
+    def _parse_columns(self, k: int, start: int, end: int, columns) -> Frame:
+        """Frame k with only ``columns`` (see frame): chunk by chunk of whole rows, each parsed by
+        _fast_columns or else by numpy (all values); a chunk neither parses, or a row count that
+        is not the header's, goes to the whole-frame error path of _parse."""
+        step, count, box, header_cols, data_start = self._header(k, start)
+        names = self.column_names(header_cols)
+        keep = sorted({names.index(c) for c in columns if c in names})
+        buf, ncol = self._buffer(), len(header_cols)
+        data = np.empty((count, len(keep)), order="F")  # columns contiguous: what the analysis reads
+
+        def fail():  # the whole-frame error path (it always raises)
+            stop = end if end is not None else self._next_marker(data_start, len(buf))
+            self._locate_error(k, step, data_start, buf[data_start:stop if stop >= 0 else len(buf)], count, ncol)
+
+        row, pos = 0, data_start
+        limit = len(buf) if end is None else end  # end None: up to the next frame, found on the way
+        while pos < limit:
+            stop = min(limit, pos + CHUNK_BYTES)
+            if end is None and (hit := self._next_marker(pos, stop)) >= 0:
+                limit = end = stop = hit
+            if stop < limit:  # whole rows
+                nl = buf.rfind(b"\n", pos, stop)
+                stop = nl + 1 if nl >= 0 else (buf.find(b"\n", stop, limit) + 1 or limit)
+            block = buf[pos:stop]
+            part = _fast_columns(block, ncol, keep) if FAST_PARSER else None
+            if part is None:
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        values = np.fromstring(block, sep=" ")
+                except ValueError:
+                    values = np.empty(0)
+                rows = block.count(b"\n") + (not block.endswith(b"\n"))
+                if values.size != rows * ncol or row + rows > count:
+                    fail()
+                part = rows, list(values.reshape(rows, ncol)[:, keep].T)
+            rows, cols = part
+            if row + rows > count:
+                fail()
+            for c, values in enumerate(cols):
+                data[row:row + rows, c] = values
+            if rows and keep and not np.isfinite(np.add.reduce(data[row:row + rows], axis=None)):
+                self._check_finite(k, step, pos, block, header_cols, data[row:row + rows], keep)
+            del block, part, cols
+            self._release(pos, stop)
+            row, pos = row + rows, stop
+        end = limit
+        if row != count:
+            fail()
+        sample_end = data_start
+        for _ in range(min(count, SAMPLE_ROWS)):
+            sample_end = buf.find(b"\n", sample_end) + 1 or end
+        return Frame(self.path, k, step, box, [names[c] for c in keep], data, tuple(header_cols[c] for c in keep),
+                     data_start, bytes(buf[start:sample_end]), tuple(keep))
+
+    def _check_finite(self, k, step, data_start, block, header_cols, data, fields=None):
+        """Error path (or a sum that overflowed): the first row and column holding nan or inf
+        (``fields``: the file column of each column of ``data``, if not all were read)."""
         bad = ~np.isfinite(data)
         rows = np.flatnonzero(bad.any(axis=1))
         if not len(rows):
             return  # finite values whose sum overflowed
         row = int(rows[0])
         col = int(np.argmax(bad[row]))
+        col = fields[col] if fields else col
         newlines = np.flatnonzero(np.frombuffer(block, np.uint8) == 10)
         begin = int(newlines[row - 1]) + 1 if row else 0
         token = bytes(block[begin:block.find(b"\n", begin)]).split()[col].decode("ascii", "replace")

@@ -45,6 +45,11 @@ class Curve:
         return self.param.split("=", 1)[-1] if self.method != "sieve" else ""
 
     @property
+    def kind(self) -> str:
+        """The method as the sweep names it: component, leiden (modularity), cpm (Leiden's CPM), sieve, settle."""
+        return "cpm" if self.param.startswith("cpm=") else self.method
+
+    @property
     def label(self) -> str:
         return f"{self.method} {self.param}" if self.method != "sieve" else "sieve"
 
@@ -126,7 +131,7 @@ def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
         else:
             d = {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
-        rows.append((c.method, c.value, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
+        rows.append((c.kind, c.value, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
                      c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning))
     # d.._mm = inf: the quantile lies above the top sieve (censored_above_mm), a size no sieve measured
     names = ["method", "param", "frame", "fill", "liquid", "d10_mm", "d50_mm", "d90_mm", "censored_above_mm",
@@ -151,8 +156,8 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
         here = [c for c in final if (c.fill, c.liquid) == (f, q)]
         plot(here, [c.label for c in here], f"methods_f{f:g}_L{q:g}.png",
              f"all methods, f = {f:g}, L = {q:g}, final state", (f, q))
-    for key in sorted({(c.method, c.value) for c in final}):
-        mine = [c for c in final if (c.method, c.value) == key]
+    for key in sorted({(c.kind, c.value) for c in final}):
+        mine = [c for c in final if (c.kind, c.value) == key]
         name = f"{key[0]}{'_' + key[1] if key[1] else ''}"
         for q in sorted({c.liquid for c in mine}):
             sel = sorted((c for c in mine if c.liquid == q), key=lambda c: c.fill)
