@@ -7,6 +7,7 @@ import re
 
 import numpy as np
 import pytest
+from parsers import use_parser
 
 from granuflow.analysis.bridges import PAIR_DUMP_COLUMNS, canonical_pairs
 from granuflow.errors import DumpError
@@ -30,21 +31,7 @@ def pair_table(n, rng):
 def chunked(request, monkeypatch):
     """Small chunks (a frame spans many), through polars (forced on small chunks) or numpy."""
     monkeypatch.setattr(dump, "CHUNK_BYTES", 4096)
-    if request.param == "fast":
-        pytest.importorskip("polars")
-        monkeypatch.setattr(dump, "FAST_PARSER_MIN_BYTES", 0)
-    else:
-        monkeypatch.setattr(dump, "FAST_PARSER", False)
-    used = []
-    real = dump._fast_columns
-
-    def spy(*args):
-        out = real(*args)
-        used.append(out is not None)
-        return out
-
-    monkeypatch.setattr(dump, "_fast_columns", spy)
-    return request.param, used
+    return use_parser(request.param, monkeypatch, "_fast_columns")
 
 
 def write(path, frames, trailing=False):

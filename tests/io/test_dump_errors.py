@@ -10,10 +10,10 @@ import shutil
 
 import numpy as np
 import pytest
+from parsers import use_parser
 
 from granuflow.cli import main
 from granuflow.errors import DumpError
-from granuflow.io import dump
 from granuflow.io.dump import AtomDumpReader, PairDumpReader, check_pair_positions, read_state, write_dump
 from granuflow.scenes.render import Point, render
 from granuflow.state import Box
@@ -54,21 +54,7 @@ def replace_value(path, line_no, column, token):
 @pytest.fixture(params=["fast", "numpy"])
 def parser(request, monkeypatch):
     """Both table parsers: polars (forced on small frames) and the numpy fallback."""
-    if request.param == "fast":
-        pytest.importorskip("polars")
-        monkeypatch.setattr(dump, "FAST_PARSER_MIN_BYTES", 0)
-    else:
-        monkeypatch.setattr(dump, "FAST_PARSER", False)
-    used = []
-    real = dump._fast_table
-
-    def spy(*args):
-        out = real(*args)
-        used.append(out is not None)
-        return out
-
-    monkeypatch.setattr(dump, "_fast_table", spy)
-    return request.param, used
+    return use_parser(request.param, monkeypatch, "_fast_table")
 
 
 # ---------------------------------------------------------------- 7. NaN / inf
