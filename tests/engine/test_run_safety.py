@@ -107,6 +107,21 @@ def test_periodic_dumps_are_plain_files_one_per_step(smoke_study, fill_run, tmp_
 
 
 @pytest.mark.engine
+def test_a_run_with_periodic_dumps_resumes_from_its_restart_file(smoke_study, fill_run, tmp_path):
+    study = _study(smoke_study, drum__revolutions=0.3, simulation__dump_interval=6000,
+                   simulation__restart_interval=2000)
+    deck = render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "gran", source=fill_run)
+    proc = _start(deck)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=30)
+    record = run(deck)  # the resume deck defines the dump of f_surfaceLiquidContent after a setup
+    assert 2000 <= record.resumed_from_step < 30000 and record.steps == study.granulate_steps()
+    snaps = sorted(int(p.name.split(".")[1]) for p in deck.glob("dumps/atoms.*.atoms"))
+    assert snaps == [6000, 12000, 18000, 24000, 30000]
+    assert read_state(deck / "dumps/atoms.30000.atoms").liquid.max() > 0
+
+
+@pytest.mark.engine
 def test_a_bed_that_does_not_follow_the_drum_is_reported(smoke_study, fill_run, granulate_run, tmp_path):
     assert not [w for w in run(granulate_run).warnings if "does not follow" in w]  # 0.1 rev: it does
     # one revolution of the smoke drum: the small bed rocks on the slipping wall (L_z / I_z ~ 0.03 omega)
