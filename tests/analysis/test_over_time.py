@@ -36,6 +36,27 @@ def test_frames_in_step_order_with_the_control_first(dumped_run):
 
 
 @pytest.mark.engine
+def test_a_run_in_progress_gives_the_frames_so_far(dumped_run, tmp_path, caplog):
+    import shutil
+
+    live = tmp_path / "live"
+    shutil.copytree(dumped_run, live)
+    (live / "run.complete.json").unlink()  # as while the engine still runs
+    (live / "post/final.atoms").unlink()
+    (live / "dumps/atoms.10000.atoms").unlink()
+    assert [f[0] for f in run_frames(live)] == ["start", "atoms.2500.atoms", "atoms.5000.atoms", "atoms.7500.atoms"]
+    assert "frame 'final' not written yet" in caplog.text
+    table, _ = over_time(live, [("component", {"zeta": 0.6})])
+    assert list(table["step"]) == [1, 2500, 5000, 7500]
+    (dumped_run / "post/final.atoms").rename(tmp_path / "away")
+    try:  # a completed run with a missing frame is an error, not a shorter table
+        with pytest.raises(DumpError, match="frame 'final'"):
+            run_frames(dumped_run)
+    finally:
+        (tmp_path / "away").rename(dumped_run / "post/final.atoms")
+
+
+@pytest.mark.engine
 def test_gsd_over_time_table_and_figure(dumped_run, tmp_path):
     table, results = over_time(dumped_run, [("component", {"zeta": 0.6}), ("leiden", {"resolution": 1.0})])
     assert len(table["step"]) == 2 * 6 and len(results) == 12

@@ -10,6 +10,7 @@ the bed's mass), the granule count and the largest granule's mass fraction.
 from __future__ import annotations
 
 import dataclasses
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +19,9 @@ from granuflow.analysis.pipeline import find_granules, frame_input, load_network
 from granuflow.errors import DumpError
 from granuflow.io.tables import write_csv
 from granuflow.report.figures import save_figure
-from granuflow.rundir import read_manifest
+from granuflow.rundir import COMPLETE, read_manifest
+
+log = logging.getLogger(__name__)
 
 COLUMNS = ("frame", "step", "revolutions", "method", "param", "d10_mm", "d50_mm", "d90_mm",
            "free_fines_mass_fraction", "n_granules", "largest_granule_mass_fraction", "spanning_mass_fraction")
@@ -26,9 +29,11 @@ COLUMNS = ("frame", "step", "revolutions", "method", "param", "d10_mm", "d50_mm"
 
 def run_frames(run_dir: str | Path) -> list[tuple[str, int, Path]]:
     """(name, step, atom dump) of every frame of a granulate run, in step order: start, the periodic
-    snapshots, final. The step is the dump's own (its first line after ITEM: TIMESTEP)."""
+    snapshots, final. The step is the dump's own (its first line after ITEM: TIMESTEP). A run still in
+    progress (no completion record) gives the frames it has written so far, saying so."""
     run_dir = Path(run_dir)
     manifest = read_manifest(run_dir)
+    running = not (run_dir / COMPLETE).exists()
     pattern = manifest.info.get("snapshots") if manifest.scene == "granulate" else None
     found = [(name, run_dir / f["atoms"]) for name, f in manifest.run.frames.items()]
     if pattern:
@@ -36,6 +41,9 @@ def run_frames(run_dir: str | Path) -> list[tuple[str, int, Path]]:
     frames = []
     for name, path in found:
         if not path.exists():
+            if running and name != "start":
+                log.warning("%s is not complete: frame '%s' not written yet, the frames so far", run_dir, name)
+                continue
             raise DumpError(f"{path}: frame '{name}' of {run_dir} is missing; run it with `granuflow run {run_dir}`")
         frames.append((name, _first_step(path), path))
     return sorted(frames, key=lambda f: (f[1], f[0] != "start"))
@@ -73,7 +81,7 @@ def over_time(run_dir: str | Path, methods: list[tuple[str, dict]], frames: str 
     period = 2 * np.pi / manifest.info["omega_rad_s"] if manifest.info.get("omega_rad_s") else np.nan
     rows, results = [], []
     for name, step, path in chosen:
-        base = frame_input(run_dir, "final", overrides=overrides)
+        base = frame_input(run_dir, "start", overrides=overrides)  # the model and types; atoms replaced below
         pairs = None
         if name in manifest.run.frames and manifest.run.frames[name]["pairs"]:
             pairs = run_dir / manifest.run.frames[name]["pairs"]
