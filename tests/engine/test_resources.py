@@ -45,20 +45,23 @@ def test_study_counts_and_steps(study):
     assert sieve.particles == 4 * 29250 and sieve.steps == 400000  # 4 drum slabs, time_limit 2 s
 
 
-def test_estimate_matches_the_measured_run_times(study):
-    """README "Run times": granulation at f = 4 % ~1.5 h, f = 16 % ~7 h on 2 cores (4.5e6 particle-steps/s
-    on 2 ranks at f = 4 %); the estimate is at or above them, within 30 %."""
-    small = res.engine_seconds(res.work(study, "granulate", 0.04), 2) / 3600
-    large = res.engine_seconds(res.work(study, "granulate", 0.16), 2) / 3600
-    assert 1.5 <= small <= 1.3 * 1.5
-    assert 7.0 <= large <= 1.3 * 7.0
-    # one rank at the low end of the measured 1.8-2.5e6 particle-steps/s
-    assert res.engine_seconds(res.work(study, "granulate", 0.04), 1) == pytest.approx(7313 * 3333334 / 1.8e6)
+def test_estimate_matches_the_measured_rates(study):
+    """docs/bench/scaling.md (10000 steps of the study's granulate deck, quiet machine): one rank 1.82e6
+    particle-steps/s at f = 4 %, 1.17e6 at 16 %; two ranks 3.09e6 and 2.20e6. The model within 5 % on one
+    rank; on two at most 2 % above and 12 % below (the lowest measured rank efficiency)."""
+    for fill, measured in ((0.04, 1.82e6), (0.16, 1.17e6)):
+        assert res.rate(1, res.work(study, "granulate", fill).particles) == pytest.approx(measured, rel=0.05)
+    for fill, measured in ((0.04, 3.09e6), (0.16, 2.20e6)):
+        assert 0.88 * measured < res.rate(2, res.work(study, "granulate", fill).particles) < 1.02 * measured
+    # 10 revolutions at f = 16 % on 2 ranks: 12.6 h at the measured rate; the model's is longer
+    large = res.work(study, "granulate", 0.16)
+    assert 12.3 < res.engine_seconds(large, 2) / 3600 < 14.5
+    assert res.runtime_minutes(large, 2) > 1.4 * res.engine_seconds(large, 2) / 60
 
 
 def test_runtime_formula(study):
     w = res.work(study, "granulate", 0.16)
-    expected = 5 + 1.5 * w.particle_steps / (2 * 1.8e6) / 60
+    expected = 5 + 1.5 * w.particle_steps / res.rate(2, w.particles) / 60
     assert res.runtime_minutes(w, 2) == int(expected) + 1
     assert res.runtime_minutes(w, 2, attempt=3) == 3 * res.runtime_minutes(w, 2)  # retries ask for more
     assert res.runtime_minutes(w, 2) < res.runtime_minutes(w, 1)
@@ -66,8 +69,9 @@ def test_runtime_formula(study):
 
 def test_ranks_beyond_the_particles_add_nothing(study):
     w = res.work(study, "granulate", 0.04)  # 7313 particles: at most 3.7 ranks' worth
-    assert res.rate(8, w.particles) == res.rate(64, w.particles) == pytest.approx(1.8e6 * 7313 / 2000)
-    assert res.rate(2, w.particles) == 2 * res.rate(1, w.particles)
+    assert res.rate(8, w.particles) == res.rate(64, w.particles) == pytest.approx(
+        res.rate(1, w.particles) * res.RANK_EFFICIENCY * 7313 / 2000)
+    assert res.rate(2, w.particles) == pytest.approx(2 * res.RANK_EFFICIENCY * res.rate(1, w.particles))
 
 
 def test_short_jobs_ask_for_the_minimum(smoke_study):
@@ -101,7 +105,7 @@ def test_study_table_sums_the_sweep(study):
     assert len(rows) == 3 * 3
     assert sum(r["jobs"] for r in rows) == 3 + 6 + 6
     total = sum(r["core_hours"] for r in rows)
-    assert 90 < total < 120  # README "HPC (SLURM)": ~105 core-hours at np = 1..4
+    assert 170 < total < 185  # README "HPC (SLURM)": ~177 core-hours at np = 2 and 4
 
 
 @pytest.mark.engine

@@ -5,8 +5,11 @@ The workflow (workflow/rules/common.smk) gives these to snakemake-executor-plugi
 (README, "HPC (SLURM)")::
 
     minutes = SETUP_MINUTES + SAFETY * cost(scene) * particles * steps / rate / 60
-    rate    = RATE_PER_RANK * min(np, max(1, particles / MIN_PARTICLES_PER_RANK))   [particle-steps/s]
+    rate    = RATE_REF * (min(particles, PARTICLES_MEASURED_MAX) / PARTICLES_REF)^RATE_EXPONENT
+              * (1 if np == 1 else RANK_EFFICIENCY * min(np, max(1, particles / MIN_PARTICLES_PER_RANK)))
     mem_mb  = JOB_BASE_MB + np * RANK_BASE_MB + particles * MB_PER_PARTICLE
+
+The rate model is `granuflow bench scaling` fitted on the study's beds (docs/bench/scaling.md).
 
 minutes rounded up, at least MIN_MINUTES, times the attempt: a retry after a TIMEOUT asks for more
 time, and the fill and granulate scenes resume from their restart files.
@@ -21,9 +24,17 @@ from granuflow.config import Study
 from granuflow.errors import ConfigError
 from granuflow.geometry.sieve import cell_periods
 
-#: particle-steps/s of one rank: the low end of the measured 1.8-2.5e6 (granulate, f = 4 %, one rank);
-#: 2 ranks measured ~4.5e6, so np x this is conservative there. Beyond 2 ranks nothing is measured.
-RATE_PER_RANK = 1.8e6
+#: One rank's particle-steps/s of the granulate deck falls with the bed size (docs/bench/scaling.md,
+#: 2026-12-15, quiet machine): 1.82e6 at 7313 particles (f = 4 %), 1.52e6 at 14625, 1.17e6 at 29250;
+#: fitted rate = RATE_REF (N / PARTICLES_REF)^RATE_EXPONENT, held at its value at the largest measured
+#: bed above it (not extrapolated: the sieve's tiled beds reach 117000).
+RATE_REF = 1.84e6
+PARTICLES_REF = 7313
+RATE_EXPONENT = -0.316
+PARTICLES_MEASURED_MAX = 29250
+#: 2 ranks ran at 0.85 (f = 4 %), 0.93 and 0.94 (16 %) x twice one rank's rate: the lowest is taken
+#: (a walltime must not be short); beyond 2 ranks nothing is measured and the same is assumed.
+RANK_EFFICIENCY = 0.85
 #: Assumption: ranks beyond one per this many particles add no speed (domain decomposition of a
 #: thin drum slice; communication dominates on smaller sub-domains).
 MIN_PARTICLES_PER_RANK = 2000
@@ -85,7 +96,8 @@ def rate(np: int, particles: int) -> float:
     """Estimated particle-steps/s on ``np`` ranks."""
     if np < 1:
         raise ConfigError(f"engine.np must be >= 1, got {np}")
-    return RATE_PER_RANK * min(np, max(1.0, particles / MIN_PARTICLES_PER_RANK))
+    one = RATE_REF * (min(max(particles, 1), PARTICLES_MEASURED_MAX) / PARTICLES_REF) ** RATE_EXPONENT
+    return one if np == 1 else one * RANK_EFFICIENCY * min(np, max(1.0, particles / MIN_PARTICLES_PER_RANK))
 
 
 def engine_seconds(w: Work, np: int) -> float:
