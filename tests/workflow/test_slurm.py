@@ -117,7 +117,8 @@ def sweep_targets(study) -> list[str]:
     """Every engine and analysis output of the smoke sweep (the paths of workflow/rules/common.smk)."""
     res = f"results/{study['name']}"
     a = study["analysis"]
-    methods = [f"component_{z:g}" for z in a["component_zetas"]] + [f"leiden_{g:g}" for g in a["leiden_resolutions"]]
+    methods = ([f"component_{z:g}" for z in a["component_zetas"]] + [f"leiden_{g:g}" for g in a["leiden_resolutions"]]
+               + [f"cpm_{c:g}" for c in a["cpm_resolutions"]])
     points = [f"f{f:g}_L{q:g}" for f, q in study.points()]
     return ([f"{res}/granulate/{p}/run.complete.json" for p in points]
             + [f"{res}/granules/{fr}/{m}/{p}/gsd.csv" for fr in a["frames"] for m in methods for p in points]
@@ -215,7 +216,9 @@ def test_smoke_sweep_np1(np1_sweep):
     jobs = accounting(after)
     assert check_engine_jobs(jobs, workdir, 1) == 5  # fill, 2 granulate, 2 sieve
     assert all(j["state"] == "COMPLETED" for j in jobs.values()), jobs
-    assert len(list(workdir.glob("results/smoke/granules/*/*/*/gsd.csv"))) == 8
+    # 2 frames x (component 0.6, leiden 1, cpm 0.01) x 2 points; over time: 3 methods x 2 points
+    assert len(list(workdir.glob("results/smoke/granules/*/*/*/gsd.csv"))) == 12
+    assert len(list(workdir.glob("results/smoke/over_time/*/*/over_time.csv"))) == 6
     assert len(list(workdir.glob("results/smoke/settle/*/gsd.csv"))) == 2
     assert len(list(workdir.glob("results/smoke/settle-cfdem/*/check.txt"))) == 2
     assert (workdir / "results/smoke/report/summary.csv").exists()
