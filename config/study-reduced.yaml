@@ -83,11 +83,11 @@ settle:                        # liquid settling, CFDEM case (scene `settle --ba
   water_viscosity: 1.002e-3    # Pa s (20 C)
   drag_model: DiFeliceDrag     # CFDEM's settlingTestMPI choice; SchillerNaumannDrag settles fines ~7 % faster
   model_type: B                # as the tutorial; A / Bfull add gradPForce + viscForce
-  coupling_interval: 100       # DEM steps per exchange: coupling time 5e-4 s at dt 5e-6 s
+  coupling_interval: 25        # DEM steps per exchange (1.25e-4 s): at 100 the embedded 1 mm grid's drag number is 2.4 in the f = 4 % bed (limit 1)
   cell_size: 6.0e-3            # m = 3 seed diameters (the `divided` void-fraction limit; CFDEM case)
   fluid_cell_size: 1.0e-3      # m, embedded backend: finer than a granule (docs/settling.md)
   kernel_width: 3.0            # particle diameters each particle is averaged over (embedded backend)
-  cfd_timestep: 5.0e-4         # s = the coupling time (no CFD sub-steps)
+  cfd_timestep: 1.25e-4        # s = the coupling time (no CFD sub-steps)
   ranks: 1                     # MPI ranks of the coupled run (split along x)
   end_time: 1.5                # s
   dump_interval: 0.05          # s between atom + pair dumps (settling GSD frames)
