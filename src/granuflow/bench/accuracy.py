@@ -57,15 +57,15 @@ def apply(study: config.Study, overrides: dict, revolutions: float | None) -> co
     """The study with `overrides` (and revolutions), validated like any config (key, value, range)."""
     cfg = copy.deepcopy(study.cfg)
     for key, value in {**overrides, **({"drum.revolutions": revolutions} if revolutions else {})}.items():
-        node, *path = key.split(".")
+        *sections, name = key.split(".")
         target = cfg
-        for part in [node, *path][:-1]:
+        for part in sections:
             if not isinstance(target.get(part), dict):
                 raise ConfigError(f"--vary {key}: no config section '{part}'")
             target = target[part]
-        if ([node, *path][-1]) not in target:
+        if name not in target:
             raise ConfigError(f"--vary {key}: not a config key")
-        target[[node, *path][-1]] = value
+        target[name] = value
     return config.Study(config.validate(cfg, f"{study.path} with {overrides}"), study.path)
 
 
