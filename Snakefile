@@ -29,10 +29,10 @@ include: "workflow/rules/report.smk"
 
 rule all:
     input:
-        granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json", fill=FILLS, liquid=LIQUIDS),
+        granulated=expand(f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}{{rep}}/run.complete.json", fill=FILLS, liquid=LIQUIDS, rep=REPS),
         network=network_gsds(),
         over_time=over_time_tables(),
         sieve=sieve_gsds(),
         settle=settle_gsds(),
-        settle_cases=expand(f"{RESULTS}/settle-cfdem/f{{fill}}_L{{liquid}}/check.txt", fill=FILLS, liquid=LIQUIDS),
+        settle_cases=expand(f"{RESULTS}/settle-cfdem/f{{fill}}_L{{liquid}}{{rep}}/check.txt", fill=FILLS, liquid=LIQUIDS, rep=REPS),
         report=f"{RESULTS}/report/summary.csv",

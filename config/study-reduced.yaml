@@ -1,10 +1,14 @@
-# The study at reduced scale (issue 14), WORK IN PROGRESS: the study's bed and parameters (config.yaml)
-# with periodic dumps, so that the convergence run (f = 4 %, L = 12 %) measures how many revolutions each
-# method's GSD needs; the revolution cut and the seeds for the scatter follow from that run
-# (docs/bench, issue 13). Until then this file differs from config.yaml only in: name, dump_interval,
-# restart_interval, engine.np.
-# granuflow study: wet drum granulation (the study's Table 3). SI units; fractions as fractions.
-# Every key, its unit and its allowed range: workflow/schemas/config.schema.yaml and README.md.
+# The study at reduced scale (issue 14): the study's bed and parameters (config.yaml), cut to what
+# 2 cores can run over a few sittings. Every cut and what it costs:
+#   drum.revolutions 1 (study: 10): the GSD after one revolution against the convergence run's
+#     10 (config/study-convergence.yaml, docs/study/convergence.md, in units of the replicate scatter);
+#   engine.np 1: one rank per run, two runs share the machine (the decomposition is not a cut:
+#     docs/bench/scaling.md);
+#   sweep.replicates 2: every point twice, from two insertions: the scatter every shift is set against.
+# Run it in pieces, a point (or a method) at a time, e.g.
+#   bash scripts/sweep.sh config/study-reduced.yaml results/study-reduced/granulate/f0.04_L0.3/run.complete.json
+# Differs from config.yaml only in: name, drum.revolutions, sweep.replicates, dump_interval,
+# restart_interval, engine.np. Every key, its unit and range: workflow/schemas/config.schema.yaml, README.md.
 name: study-reduced
 seed: 20261213                 # every random choice derives from this
 
@@ -12,7 +16,7 @@ drum:
   diameter: 0.100              # m, D
   thickness: 0.005             # m, T: periodic slice along the drum axis
   rpm: 36                      # rev/min, N (Fr = D w^2 / 2g = 0.07)
-  revolutions: 10              # granulation length
+  revolutions: 1               # granulation length; CUT (study: 10), cost in docs/study/convergence.md
   chord_tolerance: 5.0e-5      # m, largest circle-to-facet gap of the wall mesh
   rotation: surface_velocity   # static mesh + surface velocity (13 % faster than moving_mesh)
 
@@ -51,6 +55,7 @@ simulation:
 sweep:
   fill_levels: [0.04, 0.08, 0.16]
   liquid_contents: [0.12, 0.30]
+  replicates: 2                # two insertions per point: the run-to-run scatter
 
 sieve:                         # DEM sieving (scene `sieve`), study section "Sieving"
   apertures: [8.0e-3, 5.656854249492381e-3, 4.0e-3, 2.8284271247461903e-3, 2.0e-3, 1.4142135623730951e-3, 1.0e-3, 5.0e-4]  # m, sqrt(2) series + 0.5 mm; pan added

@@ -62,10 +62,31 @@ def _build(cls, data: dict, where: str):
 
 @dataclass(frozen=True)
 class Point:
-    """One sweep point: fill level f and liquid content L on the seeds (None where a scene has none)."""
+    """One sweep point: fill level f and liquid content L on the seeds (None where a scene has none),
+    and its replicate (sweep.replicates): 0 inserts the bed with the config's seed, k > 0 with seeds
+    derived from it and k: the run-to-run scatter."""
 
     fill: float
     liquid: float | None = None
+    replicate: int = 0
+
+    def to_json(self) -> dict:
+        """Replicate 0 is written as no key: runs rendered before replicates existed keep their identity."""
+        out = asdict(self)
+        if not self.replicate:
+            out.pop("replicate")
+        return out
+
+    @classmethod
+    def from_json(cls, data, where: str) -> "Point":
+        if isinstance(data, dict) and "replicate" not in data:
+            data = {**data, "replicate": 0}
+        return _build(cls, data, where)
+
+    @property
+    def suffix(self) -> str:
+        """The point's folder-name suffix: '' for replicate 0, '_r<k>' otherwise (as the Snakefile names it)."""
+        return f"_r{self.replicate}" if self.replicate else ""
 
 
 @dataclass(frozen=True)
@@ -125,7 +146,7 @@ class Manifest:
                 "fine_type", "seed_type", "fine_diameter", "run", "info", "files")
 
     def to_json(self) -> dict:
-        return json.loads(json.dumps(asdict(self), sort_keys=True))
+        return json.loads(json.dumps({**asdict(self), "point": self.point.to_json()}, sort_keys=True))
 
     @classmethod
     def from_json(cls, data: dict, where: str = MANIFEST) -> "Manifest":
@@ -139,7 +160,7 @@ class Manifest:
         plan = RunPlan(**{**asdict(plan), "outputs": tuple(plan.outputs), "resume_keeps": tuple(plan.resume_keeps)})
         cfg = _build(ConfigSlice, m.config, f"{where} config")
         return cls(**{**{f.name: getattr(m, f.name) for f in fields(cls)},
-                      "point": _build(Point, m.point, f"{where} point"), "config": ConfigSlice(**{
+                      "point": Point.from_json(m.point, f"{where} point"), "config": ConfigSlice(**{
                           **asdict(cfg), "keys": tuple(cfg.keys)}),
                       "bridge_model": model, "run": plan, "sieve_series_mm": tuple(m.sieve_series_mm)})
 
@@ -208,12 +229,12 @@ class Completion:
     @classmethod
     def from_json(cls, data: dict, where: str = COMPLETE) -> "Completion":
         c = _build(cls, data, where)
-        return cls(**{**asdict(c), "point": _build(Point, c.point, f"{where} point")})
+        return cls(**{**asdict(c), "point": Point.from_json(c.point, f"{where} point")})
 
 
 def write_completion(run_dir: Path, record: Completion) -> Path:
     tmp = Path(run_dir) / (COMPLETE + ".tmp")
-    tmp.write_text(json.dumps(asdict(record), indent=2) + "\n")
+    tmp.write_text(json.dumps({**asdict(record), "point": record.point.to_json()}, indent=2) + "\n")
     os.replace(tmp, Path(run_dir) / COMPLETE)  # atomic: never a half-written marker
     return Path(run_dir) / COMPLETE
 

@@ -34,7 +34,7 @@ def test_accuracy_bench_compares_every_method_with_reference_and_scatter(tmp_pat
     t = read_csv(tmp_path / "t.csv")
     labels = ["reference", "scatter (np)", "liquid.max_separation_ratio=1.5", "drum.thickness=0.006"]
     assert sorted(set(t["variant"])) == sorted(labels)
-    assert set(t["method"]) == {"component zeta 0.6", "leiden gamma 1"}
+    assert set(t["method"]) == {"component zeta 0.6", "leiden gamma 1", "cpm 0.01"}
     assert np.all(t["wall_s"] > 0) and np.all(t["rate"] > 0)
     assert (tmp_path / "w" / "fill_v1").is_dir() and not (tmp_path / "w" / "fill_v0").exists()
     runs = res["runs"]

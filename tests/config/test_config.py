@@ -29,7 +29,7 @@ def test_study_config_is_table_3():
     assert s["drum"] == {"diameter": 0.1, "thickness": 0.005, "rpm": 36, "revolutions": 10,
                          "chord_tolerance": 5e-5, "rotation": "surface_velocity"}
     assert s["material"]["youngs_modulus"] == 5.7e6 and s["simulation"]["timestep"] == 5e-6
-    assert s["sweep"] == {"fill_levels": [0.04, 0.08, 0.16], "liquid_contents": [0.12, 0.30]}
+    assert s["sweep"] == {"fill_levels": [0.04, 0.08, 0.16], "liquid_contents": [0.12, 0.30], "replicates": 1}
     # the shared notes measured 7199 fines + 113 seeds at f = 4 % with the same assumptions
     c = s.counts(0.04)
     assert abs(c.fines - 7199) <= 1 and c.seeds == 113

@@ -13,8 +13,9 @@ from granuflow.report import comparison
 SERIES = [0.0, 1.0, 2.0, 4.0]  # the sieve run's apertures
 
 
-def _write(path, sizes, cum, method, param, frame, fill, liquid, spanning=None):
-    record = {"frame": frame, "point": {"fill": fill, "liquid": liquid}, "sieve_series_mm": SERIES, "run": "r"}
+def _write(path, sizes, cum, method, param, frame, fill, liquid, spanning=None, replicate=None):
+    point = {"fill": fill, "liquid": liquid, **({"replicate": replicate} if replicate is not None else {})}
+    record = {"frame": frame, "point": point, "sieve_series_mm": SERIES, "run": "r"}
     if spanning is not None:
         record["spanning_mass_fraction"] = spanning
     return write_gsd(path, GSD(np.array(sizes, float), np.array(cum, float)), method, param, 0.5, record)
@@ -75,3 +76,34 @@ def test_missing_record_and_empty_tree_are_errors(tmp_path):
     f.with_suffix(".json").unlink()
     with pytest.raises(GranuflowError, match=r"gsd.csv: no record gsd.json beside it"):
         comparison.collect([f])
+
+
+def test_replicates_are_their_own_rows_and_drawn_beside_their_curve(tmp_path):
+    files = _tree(tmp_path / "results")
+    other = _write(tmp_path / "results/r1/gsd.csv", [0.5, 1.5, 3.0], [0.2, 0.6, 1.0], "leiden", "gamma=1", "final",
+                   0.04, 0.12, replicate=1)
+    table, figs = comparison.report(files + [other], tmp_path / "out")
+    t = read_csv(table)
+    leiden = (t["method"] == "leiden") & (t["frame"] == "final") & (t["liquid"] == 0.12)
+    assert sorted(t["replicate"][leiden]) == [0, 1]  # the record without a replicate is replicate 0
+    assert t["d50_mm"][leiden & (t["replicate"] == 1)][0] == 1.5
+    plain = comparison.report(files, tmp_path / "plain")[1]
+    size = {p.name: p.stat().st_size for p in plain}
+    with_rep = {p.name: p.stat().st_size for p in figs}
+    assert with_rep["leiden_1_liquid_f0.04.png"] != size["leiden_1_liquid_f0.04.png"]  # the dashed replicate
+    bad = _write(tmp_path / "bad/gsd.csv", [1.0], [1.0], "leiden", "gamma=1", "final", 0.1, 0.12, replicate="one")
+    with pytest.raises(GranuflowError, match="point.replicate = 'one' is not a replicate number"):
+        comparison.collect([bad])
+
+
+def test_best_fit_names_the_resolution_closest_to_sieving(tmp_path):
+    files = _tree(tmp_path / "results")  # sieve: 10 % < 1 mm, 30 % < 2 mm, 80 % < 4 mm
+    close = _write(tmp_path / "results/g05/gsd.csv", [1.0, 2.0, 4.0, 5.0], [0.1, 0.3, 0.8, 1.0], "leiden",
+                   "gamma=0.5", "final", 0.04, 0.12)
+    comparison.report(files + [close], tmp_path / "out")
+    t = read_csv(tmp_path / "out/best_fit.csv")
+    row = (t["liquid"] == 0.12) & (t["reference"] == "sieve") & (t["objective"] == "leiden")
+    assert t["best_param"][row][0] == 0.5 and t["w1_log"][row][0] == pytest.approx(0.0)
+    assert t["params_tried"][row][0] == "0.5 1"
+    other = (t["liquid"] == 0.3) & (t["objective"] == "leiden")
+    assert t["best_param"][other][0] == 1 and t["w1_log"][other][0] > 0.1  # the only candidate, far off

@@ -6,9 +6,10 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SMOKE_FILL, SMOKE_LIQUID
+from conftest import SMOKE, SMOKE_FILL, SMOKE_LIQUID
 
 from granuflow.errors import DeckError
+from granuflow.engine.runner import run
 from granuflow.io.dump import open_dump, read_state
 from granuflow.scenes.render import Point, render
 
@@ -100,6 +101,21 @@ def test_granulate_needs_a_completed_fill(smoke_study, fill_run, granulate_run, 
     assert not list(tmp_path.glob(".g.*")), "no staging directory left behind"
 
 
+def test_a_replicate_is_another_insertion_of_the_same_bed(smoke_study, fill_run, tmp_path):
+    other = render(smoke_study, "fill", Point(SMOKE_FILL, None, 1), tmp_path / "fill_r1")
+    m = json.loads((other / "manifest.json").read_text())
+    assert m["point"] == {"fill": SMOKE_FILL, "liquid": None, "replicate": 1}
+    assert "replicate" not in json.loads((fill_run / "manifest.json").read_text())["point"]  # replicate 0: as before
+    run(other)
+    a, b = read_state(fill_run / "post/final.atoms"), read_state(other / "post/final.atoms")
+    assert len(a) == len(b) and (a.type == 2).sum() == (b.type == 2).sum()  # the same bed ...
+    assert np.abs(a.x[np.argsort(a.id)] - b.x[np.argsort(b.id)]).max() > 1e-3  # ... inserted elsewhere
+    with pytest.raises(DeckError, match="is replicate 0, not 1"):
+        render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID, 1), tmp_path / "g", source=fill_run)
+    g = render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID, 1), tmp_path / "g", source=other)
+    assert json.loads((g / "manifest.json").read_text())["point"]["replicate"] == 1
+
+
 def test_granulate_refuses_a_bed_filled_with_other_particles(fill_run, smoke_raw, tmp_path):
     from granuflow import config
 
@@ -126,3 +142,20 @@ def test_moving_mesh_rotation_turns_the_bed_too(fill_run, smoke_raw, tmp_path):
     near = r + s.radius > study.radius - 0.3e-3
     v_t = (s.x[near, 0] * s.v[near, 1] - s.x[near, 1] * s.v[near, 0]) / r[near]
     assert 0.4 * study.omega * study.radius < v_t.mean() < 1.1 * study.omega * study.radius
+
+
+def test_render_takes_the_replicate_as_a_number_or_as_the_folder_suffix(tmp_path):
+    from click.testing import CliRunner
+
+    from granuflow.cli import _register, cli
+
+    _register()
+    for given, expected in (("_r2", 2), ("2", 2), ("", 0)):
+        out = tmp_path / f"fill{given or 'none'}"
+        res = CliRunner().invoke(cli, ["render", str(SMOKE), "--scene", "fill", "--fill", str(SMOKE_FILL),
+                                       "--replicate", given, "--out", str(out)])
+        assert res.exit_code == 0, res.output
+        assert json.loads((out / "manifest.json").read_text())["point"].get("replicate", 0) == expected
+    res = CliRunner().invoke(cli, ["render", str(SMOKE), "--scene", "fill", "--fill", str(SMOKE_FILL),
+                                   "--replicate", "r2", "--out", str(tmp_path / "bad")])
+    assert res.exit_code != 0 and "'r2': expected a replicate number" in res.output

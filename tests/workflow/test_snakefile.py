@@ -48,3 +48,15 @@ def test_reruns_follow_what_each_scene_reads(tmp_path):
     wider = tmp_path / "wider.yaml"
     wider.write_text(config.read_text().replace("diameter: 0.030", "diameter: 0.032"))
     assert "run_fill" in snakemake(tmp_path, wider, "-n", target)
+
+
+def test_replicates_are_their_own_runs_from_their_own_fill(tmp_path):
+    config = tmp_path / "rep.yaml"
+    config.write_text(SMOKE.read_text().replace("  liquid_contents: [0.12", "  replicates: 2\n  liquid_contents: [0.12"))
+    out = snakemake(tmp_path, config, "-n", "-p", "results/smoke/sieve/f0.1_L0.12_r1/gsd.csv")
+    assert "results/smoke/fill/f0.1_r1/run.complete.json" in out
+    assert "--scene granulate --fill 0.1 --replicate '_r1' --liquid 0.12 --from $(dirname results/smoke/fill/f0.1_r1/" in out
+    assert "results/smoke/fill/f0.1/" not in out  # replicate 1 needs nothing of replicate 0
+    everything = snakemake(tmp_path, config, "-n")
+    assert "results/smoke/granules/final/cpm_0.01/f0.1_L0.12_r1/gsd.csv" in everything
+    assert "results/smoke/granules/final/cpm_0.01/f0.1_L0.12/gsd.csv" in everything

@@ -23,11 +23,14 @@ LAUNCHER = STUDY["engine"]["launcher"]
 ANALYSIS = STUDY["analysis"]
 FILLS = [f"{f:g}" for f in STUDY["sweep"]["fill_levels"]]
 LIQUIDS = [f"{q:g}" for q in STUDY["sweep"]["liquid_contents"]]
+# Replicates of every point (sweep.replicates): folder suffix '' for the config's seed, _r1, _r2, ...
+REPS = [""] + [f"_r{k}" for k in range(1, STUDY["sweep"]["replicates"])]
 
 
 wildcard_constraints:
     fill=r"[0-9.]+",
     liquid=r"[0-9.]+",
+    rep=r"(_r[1-9][0-9]*)?",
     frame="start|final",
     method="component|leiden|cpm",
     param=r"[0-9.]+",
@@ -45,22 +48,22 @@ def method_params():
 
 
 def network_gsds():
-    return [f"{RESULTS}/granules/{frame}/{method}_{param}/f{fill}_L{liquid}/gsd.csv"
+    return [f"{RESULTS}/granules/{frame}/{method}_{param}/f{fill}_L{liquid}{rep}/gsd.csv"
             for frame in ANALYSIS["frames"] for method, param in method_params()
-            for fill in FILLS for liquid in LIQUIDS]
+            for fill in FILLS for liquid in LIQUIDS for rep in REPS]
 
 
 def over_time_tables():
-    return [f"{RESULTS}/over_time/{method}_{param}/f{fill}_L{liquid}/over_time.csv"
-            for method, param in method_params() for fill in FILLS for liquid in LIQUIDS]
+    return [f"{RESULTS}/over_time/{method}_{param}/f{fill}_L{liquid}{rep}/over_time.csv"
+            for method, param in method_params() for fill in FILLS for liquid in LIQUIDS for rep in REPS]
 
 
 def sieve_gsds():
-    return expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS)
+    return expand(f"{RESULTS}/sieve/f{{fill}}_L{{liquid}}{{rep}}/gsd.csv", fill=FILLS, liquid=LIQUIDS, rep=REPS)
 
 
 def settle_gsds():
-    return expand(f"{RESULTS}/settle/f{{fill}}_L{{liquid}}/gsd.csv", fill=FILLS, liquid=LIQUIDS)
+    return expand(f"{RESULTS}/settle/f{{fill}}_L{{liquid}}{{rep}}/gsd.csv", fill=FILLS, liquid=LIQUIDS, rep=REPS)
 
 
 def engine_resources(scene):

@@ -2,11 +2,11 @@ rule detect_granules:
     """Granules from the liquid-bridge network of a granulate run's frame: component (zeta) or
     Leiden community (gamma) detection, with the bridge model the run was rendered with (its manifest)."""
     input:
-        run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json",
+        run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}{{rep}}/run.complete.json",
     output:
-        gsd=f"{RESULTS}/granules/{{frame}}/{{method}}_{{param}}/f{{fill}}_L{{liquid}}/gsd.csv",
+        gsd=f"{RESULTS}/granules/{{frame}}/{{method}}_{{param}}/f{{fill}}_L{{liquid}}{{rep}}/gsd.csv",
     log:
-        f"{LOGS}/granules/{{frame}}/{{method}}_{{param}}/f{{fill}}_L{{liquid}}.log",
+        f"{LOGS}/granules/{{frame}}/{{method}}_{{param}}/f{{fill}}_L{{liquid}}{{rep}}.log",
     params:
         seed=STUDY["seed"],
         n_seeds=ANALYSIS["leiden_seeds"],
@@ -24,11 +24,11 @@ rule granules_over_time:
     at revolution 0, the periodic dumps of simulation.dump_interval, the final state): when does it
     stop changing? over_time.csv (d10/d50/d90, free fines per frame), gsd_over_time.csv, over_time.png."""
     input:
-        run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json",
+        run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}{{rep}}/run.complete.json",
     output:
-        table=f"{RESULTS}/over_time/{{method}}_{{param}}/f{{fill}}_L{{liquid}}/over_time.csv",
+        table=f"{RESULTS}/over_time/{{method}}_{{param}}/f{{fill}}_L{{liquid}}{{rep}}/over_time.csv",
     log:
-        f"{LOGS}/over_time/{{method}}_{{param}}/f{{fill}}_L{{liquid}}.log",
+        f"{LOGS}/over_time/{{method}}_{{param}}/f{{fill}}_L{{liquid}}{{rep}}.log",
     params:
         seed=STUDY["seed"],
         n_seeds=ANALYSIS["leiden_seeds"],

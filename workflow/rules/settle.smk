@@ -3,11 +3,11 @@ rule run_settle:
     LIGGGHTS coupled to the embedded coarse-grid fluid, one rank); bridge-network granules in the
     last frame before the first granule reaches the floor -> GSD (method settle)."""
     input:
-        run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}/run.complete.json",
+        run=f"{RESULTS}/granulate/f{{fill}}_L{{liquid}}{{rep}}/run.complete.json",
     output:
-        gsd=f"{RESULTS}/settle/f{{fill}}_L{{liquid}}/gsd.csv",
+        gsd=f"{RESULTS}/settle/f{{fill}}_L{{liquid}}{{rep}}/gsd.csv",
     log:
-        attempt_log(f"{LOGS}/settle/f{{fill}}_L{{liquid}}"),
+        attempt_log(f"{LOGS}/settle/f{{fill}}_L{{liquid}}{{rep}}"),
     params:
         config=scene_hash("settle", "liggghts"),
     threads: 1
@@ -15,7 +15,7 @@ rule run_settle:
         tasks=1,
         cpus_per_task=1,
     shell:
-        "(granuflow render \"$GRANUFLOW_CONFIG\" --scene settle --backend liggghts --fill {wildcards.fill} --liquid {wildcards.liquid}"
+        "(granuflow render \"$GRANUFLOW_CONFIG\" --scene settle --backend liggghts --fill {wildcards.fill} --replicate '{wildcards.rep}' --liquid {wildcards.liquid}"
         " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck --force"
         " && granuflow run $(dirname {output.gsd})/deck --np 1"
         " && granuflow settle $(dirname {output.gsd})/deck --out {output.gsd}) > {log} 2>&1"

@@ -196,6 +196,15 @@ properties:
         uniqueItems: true
         items: {type: number, exclusiveMinimum: 0, maximum: 1, unit: "-"}
         unit: "-"
+      replicates:
+        description: >
+          Runs per sweep point, each from its own insertion (replicate 0 the config's seed, k > 0 seeds
+          derived from it and k; folders f<f>_L<L>_r<k>): the run-to-run scatter every GSD is set against.
+        type: integer
+        minimum: 1
+        maximum: 20
+        default: 1
+        unit: "-"
 
   sieve:
     description: >

@@ -66,7 +66,7 @@ class FrameInput:
         """Where a result came from, written beside it (the report reads this, not paths)."""
         m = self.manifest
         return {"run": str(self.run_dir) if self.run_dir else None, "scene": m.scene if m else None,
-                "point": dataclasses.asdict(m.point) if m else None, "frame": self.frame_name,
+                "point": m.point.to_json() if m else None, "frame": self.frame_name,
                 "config_hash": m.config.hash if m else None, "sieve_series_mm": list(self.sieve_series_mm)}
 
 

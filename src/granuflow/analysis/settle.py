@@ -175,7 +175,7 @@ def analyse(run_dir: str | Path) -> SettleResult:
     kin = kinematics(fm.granules, frames[0].granules, fm.time, fluid)
     inp = fm.granules
     record = {"run": str(run_dir), "scene": "settle", "backend": manifest.backend,
-              "point": {"fill": manifest.point.fill, "liquid": manifest.point.liquid},
+              "point": manifest.point.to_json(),
               # the granulated (final) state, as the sieve measures it; when it was measured: "measurement"
               "frame": "final", "timestep": fm.step, "config_hash": manifest.config.hash,
               "sieve_series_mm": list(manifest.sieve_series_mm),

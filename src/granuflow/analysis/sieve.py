@@ -117,8 +117,7 @@ def analyse(run_dir: str | Path) -> SieveResult:
         raise EngineError(f"{run_dir}: mass not conserved ({state.mass.sum():.6g} kg in levels vs "
                           f"{total:.6g} kg placed; {len(state)} of {placed} particles, {int((~seen).sum())} outside every "
                           "level); check the lid and the log")
-    record = {"run": str(run_dir), "scene": "sieve", "point": {"fill": manifest.point.fill,
-                                                                "liquid": manifest.point.liquid},
+    record = {"run": str(run_dir), "scene": "sieve", "point": manifest.point.to_json(),
               "frame": "final", "config_hash": manifest.config.hash,
               "sieve_series_mm": list(manifest.sieve_series_mm), "end_reason": done.end_reason,
               "end_time_s": done.end_time, "apertures_skipped_mm": info["apertures_skipped_mm"]}

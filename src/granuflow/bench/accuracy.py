@@ -28,9 +28,11 @@ from granuflow.io.tables import write_csv
 from granuflow.scenes import registry
 from granuflow.scenes.render import Point, render
 
-#: (label, method, detect arguments): the study's component detection and Leiden at gamma 1.
+#: (label, method, detect arguments): the study's component detection and Leiden at gamma 1, and the
+#: resolution-limit-free control (CPM 0.01, docs/bench/size_independence.md).
 METHODS = (("component zeta 0.6", "component", {"zeta": 0.6}),
-           ("leiden gamma 1", "leiden", {"resolution": 1.0}))
+           ("leiden gamma 1", "leiden", {"resolution": 1.0}),
+           ("cpm 0.01", "leiden", {"resolution": 0.01, "objective": "cpm"}))
 SCATTERS = ("np", "seed")
 
 

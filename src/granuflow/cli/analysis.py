@@ -283,4 +283,5 @@ def read_point(run_dir: Path) -> str:
     from granuflow.rundir import read_manifest
 
     p = read_manifest(run_dir).point
-    return f"f = {p.fill:g}" + (f", L = {p.liquid:g}" if p.liquid is not None else "")
+    return (f"f = {p.fill:g}" + (f", L = {p.liquid:g}" if p.liquid is not None else "")
+            + (f", replicate {p.replicate}" if p.replicate else ""))

@@ -33,7 +33,17 @@ def check(config: Path) -> None:
     for fill in study["sweep"]["fill_levels"]:
         c = study.counts(fill)
         click.echo(f"  fill {fill:g}: {c.fines} fines + {c.seeds} seeds")
-    click.echo(f"  sweep: {points} point{'s' if points != 1 else ''} (fill x liquid)")
+    reps = study["sweep"]["replicates"]
+    click.echo(f"  sweep: {points} point{'s' if points != 1 else ''} (fill x liquid)"
+               + (f" x {reps} replicates (insertion seeds)" if reps > 1 else ""))
+
+
+def _replicate(text: str) -> int:
+    value = text[2:] if text.startswith("_r") else (text or "0")
+    if not value.isdigit():
+        raise click.BadParameter(f"'{text}': expected a replicate number 0, 1, ... (or the folder suffix _r<k>)",
+                                 param_hint="--replicate")
+    return int(value)
 
 
 @cli.command()
@@ -41,6 +51,10 @@ def check(config: Path) -> None:
 @click.option("--scene", required=True, type=click.Choice(list(SCENES)), help="Scene to render.")
 @click.option("--fill", "fill", type=float, required=True, help="Fill level f (fraction, e.g. 0.04).")
 @click.option("--liquid", type=float, default=None, help="Liquid content L on the seeds (fraction, e.g. 0.12).")
+@click.option("--replicate", default="0", show_default=True, callback=lambda ctx, param, v: _replicate(v),
+              help="Replicate of the point (sweep.replicates): k > 0 inserts the bed with seeds derived from the "
+                   "config's seed and k; scenes that start --from a run must name its replicate. Also taken as "
+                   "the point folder's suffix ('' for 0, _r<k>), as the Snakefile passes it.")
 @click.option("--from", "source", type=click.Path(path_type=Path), default=None,
               help="Completed run dir this scene starts from (granulate: a fill run; sieve: a granulate run).")
 @click.option("--from-dump", "from_dump", type=click.Path(exists=True, dir_okay=False, path_type=Path), default=None,
@@ -50,8 +64,8 @@ def check(config: Path) -> None:
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Deck directory to write.")
 @click.option("--backend", default=None, help="What runs the scene (settle: liggghts or cfdem); default: the scene's first.")
 @click.option("--force", is_flag=True, help="Replace a completed run in --out (its outputs are deleted).")
-def render(config: Path, scene: str, fill: float, liquid: float | None, source: Path | None, from_dump: Path | None,
-           frame: int, out: Path, backend: str | None, force: bool) -> None:
+def render(config: Path, scene: str, fill: float, liquid: float | None, replicate: int, source: Path | None,
+           from_dump: Path | None, frame: int, out: Path, backend: str | None, force: bool) -> None:
     """Render SCENE of CONFIG at one sweep point into a self-contained deck directory."""
     from granuflow.config import load
     from granuflow.scenes.render import Point
@@ -62,9 +76,9 @@ def render(config: Path, scene: str, fill: float, liquid: float | None, source: 
             raise click.BadParameter("give --from or --from-dump, not both", param_hint="--from-dump")
         from granuflow.scenes.dump_source import render_from_dump
 
-        deck = render_from_dump(load(config), scene, Point(fill, liquid), out, from_dump, frame, backend, force)
+        deck = render_from_dump(load(config), scene, Point(fill, liquid, replicate), out, from_dump, frame, backend, force)
     else:
-        deck = render_scene(load(config), scene, Point(fill, liquid), out, source, force=force, backend=backend)
+        deck = render_scene(load(config), scene, Point(fill, liquid, replicate), out, source, force=force, backend=backend)
     click.echo(f"rendered {scene} -> {deck}")
 
 

@@ -38,6 +38,7 @@ class Curve:
     sieve_series_mm: tuple[float, ...]
     spanning: float = float("nan")  # mass fraction in granules that wrap the periodic slab (lower-bound sizes)
     path: str = ""
+    replicate: int = 0  # sweep.replicates: another insertion of the same point (the run-to-run scatter)
 
     @property
     def value(self) -> str:
@@ -94,10 +95,14 @@ def read_curve(gsd_csv: str | Path) -> Curve:
         raise GranuflowError(f"{rec_path}: sieve_series_mm = {series!r} is not a list of apertures; {redo}")
     series = tuple(number(a, f"sieve_series_mm[{k}]") for k, a in enumerate(series))
     spanning = rec.get("spanning_mass_fraction")
+    replicate = point.get("replicate", 0)  # records before replicates: the config's seed
+    if not isinstance(replicate, int) or isinstance(replicate, bool) or replicate < 0:
+        raise GranuflowError(f"{rec_path}: point.replicate = {replicate!r} is not a replicate number (0, 1, ...); {redo}")
     _, gsd, _ = read_gsd_csv(gsd_csv, rec["method"], rec["param"])
     return Curve(rec["method"], rec["param"], rec["frame"], fill, liquid, gsd,
                  number(rec["fine_diameter_mm"], "fine_diameter_mm"), series,
-                 float("nan") if spanning is None else number(spanning, "spanning_mass_fraction"), str(gsd_csv))
+                 float("nan") if spanning is None else number(spanning, "spanning_mass_fraction"), str(gsd_csv),
+                 replicate)
 
 
 def collect(inputs) -> list[Curve]:
@@ -110,10 +115,10 @@ def collect(inputs) -> list[Curve]:
     curves = [read_curve(f) for f in files]
     seen: dict = {}
     for c in curves:
-        key = (c.method, c.param, c.frame, c.fill, c.liquid)
+        key = (c.method, c.param, c.frame, c.fill, c.liquid, c.replicate)
         if key in seen:
             raise GranuflowError(f"{c.path} and {seen[key]} are the same result ({c.label}, {c.frame}, "
-                                 f"f = {c.fill:g}, L = {c.liquid:g}); pass one of them")
+                                 f"f = {c.fill:g}, L = {c.liquid:g}, replicate {c.replicate}); pass one of them")
         seen[key] = c.path
     return curves
 
@@ -122,35 +127,59 @@ def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
     """One row per curve: quantiles, KS / W1(log size) against the sieve at the same point
     (network GSDs binned first on the apertures that point's sieve run had), and the mass fraction whose size is only a
     lower bound because its granule wraps the periodic slab."""
-    sieve = {(c.fill, c.liquid): c for c in curves if c.method == "sieve"}
+    sieve = {(c.fill, c.liquid, c.replicate): c for c in curves if c.method == "sieve"}
     rows = []
     for c in curves:
-        ref = sieve.get((c.fill, c.liquid))
+        ref = sieve.get((c.fill, c.liquid, c.replicate))
         if ref is not None and c.method != "sieve":  # binned on the apertures that point's sieve run had
             d = distances(c.gsd.on_sieves(ref.sieve_series_mm), ref.gsd, ref.sieve_series_mm)
         else:
             d = {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
-        rows.append((c.kind, c.value, c.frame, c.fill, c.liquid, q["d10_mm"], q["d50_mm"], q["d90_mm"],
+        rows.append((c.kind, c.value, c.frame, c.fill, c.liquid, c.replicate, q["d10_mm"], q["d50_mm"], q["d90_mm"],
                      c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning))
     # d.._mm = inf: the quantile lies above the top sieve (censored_above_mm), a size no sieve measured
-    names = ["method", "param", "frame", "fill", "liquid", "d10_mm", "d50_mm", "d90_mm", "censored_above_mm",
+    names = ["method", "param", "frame", "fill", "liquid", "replicate", "d10_mm", "d50_mm", "d90_mm", "censored_above_mm",
              "ks_vs_sieve", "w1_log_vs_sieve", "spanning_mass_fraction"]
     cols = list(zip(*rows))
     return {n: np.array(v) for n, v in zip(names, cols)}
 
 
+def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
+    """Per point (and replicate) and per Leiden objective, the resolution whose final GSD is closest
+    (W1 on ln size, on that point's sieve apertures) to sieving and to settling: which gamma would
+    have measured what the physical methods measured (beyond the study, issue 14)."""
+    refs = {(c.method, c.fill, c.liquid, c.replicate): c for c in curves
+            if c.method in ("sieve", "settle") and c.frame == "final"}
+    rows = []
+    for (ref_method, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
+        series = refs.get(("sieve", f, q, r), ref).sieve_series_mm
+        for kind in ("leiden", "cpm"):
+            mine = [c for c in curves if c.kind == kind and c.frame == "final" and (c.fill, c.liquid, c.replicate) == (f, q, r)]
+            if not mine:
+                continue
+            d = [distances(c.gsd.on_sieves(series), ref.gsd.on_sieves(series), series) for c in mine]
+            k = int(np.argmin([x["w1_log"] for x in d]))
+            rows.append((f, q, r, ref_method, kind, mine[k].value, d[k]["w1_log"], d[k]["ks"], len(mine),
+                         " ".join(sorted(c.value for c in mine))))
+    names = ["fill", "liquid", "replicate", "reference", "objective", "best_param", "w1_log", "ks", "candidates",
+             "params_tried"]
+    cols = list(zip(*rows)) if rows else [()] * len(names)
+    return {n: np.array(v) for n, v in zip(names, cols)}
+
+
 def figures(curves: list[Curve], out: Path) -> list[Path]:
+    """The study's figures; the replicates of a curve (other insertions) are drawn dashed in its colour."""
     out = Path(out)
     made = []
-    final = [c for c in curves if c.frame == "final"]
+    final = sorted((c for c in curves if c.frame == "final"), key=lambda c: c.replicate)
     d_f = curves[0].fine_diameter_mm
     series = {(c.fill, c.liquid): c.sieve_series_mm for c in curves if c.method == "sieve"}
     ticks = series.get((curves[0].fill, curves[0].liquid), curves[0].sieve_series_mm)
 
     def plot(sel, labels, name, title, point=None):
         made.append(plot_gsd(list(zip(labels, (c.gsd for c in sel))), out / name, d_f, title,
-                             series.get(point, ticks), [c.spanning for c in sel]))
+                             series.get(point, ticks), [c.spanning for c in sel], [c.replicate for c in sel]))
 
     for f, q in sorted({(c.fill, c.liquid) for c in final}):
         here = [c for c in final if (c.fill, c.liquid) == (f, q)]
@@ -160,28 +189,33 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
         mine = [c for c in final if (c.kind, c.value) == key]
         name = f"{key[0]}{'_' + key[1] if key[1] else ''}"
         for q in sorted({c.liquid for c in mine}):
-            sel = sorted((c for c in mine if c.liquid == q), key=lambda c: c.fill)
-            if len(sel) > 1:
+            sel = sorted((c for c in mine if c.liquid == q), key=lambda c: (c.replicate, c.fill))
+            if len({c.fill for c in sel}) > 1:
                 plot(sel, [f"f = {c.fill:g}" for c in sel], f"{name}_fill_L{q:g}.png",
                      f"{sel[0].label}: effect of fill level, L = {q:g}, final state")
         for f in sorted({c.fill for c in mine}):
-            sel = sorted((c for c in mine if c.fill == f), key=lambda c: c.liquid)
-            if len(sel) > 1:
+            sel = sorted((c for c in mine if c.fill == f), key=lambda c: (c.replicate, c.liquid))
+            if len({c.liquid for c in sel}) > 1:
                 plot(sel, [f"L = {c.liquid:g}" for c in sel], f"{name}_liquid_f{f:g}.png",
                      f"{sel[0].label}: effect of liquid content, f = {f:g}, final state")
-    starts = {(c.method, c.param, c.fill, c.liquid): c for c in curves if c.frame == "start"}
+    starts = {(c.method, c.param, c.fill, c.liquid, c.replicate): c for c in curves if c.frame == "start"}
     for c in final:
-        s = starts.get((c.method, c.param, c.fill, c.liquid))
+        s = starts.get((c.method, c.param, c.fill, c.liquid, c.replicate))
         if s is not None:
+            suffix = f"_r{c.replicate}" if c.replicate else ""
             plot([c, s], ["granulated (final)", "wetted, not rotated (start)"],
-                 f"control_{c.method}_{c.value}_f{c.fill:g}_L{c.liquid:g}.png",
-                 f"{c.label}: final state vs wetted, unrotated control, f = {c.fill:g}, L = {c.liquid:g}",
-                 (c.fill, c.liquid))
+                 f"control_{c.method}_{c.value}_f{c.fill:g}_L{c.liquid:g}{suffix}.png",
+                 f"{c.label}: final state vs wetted, unrotated control, f = {c.fill:g}, L = {c.liquid:g}"
+                 + (f", replicate {c.replicate}" if c.replicate else ""), (c.fill, c.liquid))
     return made
 
 
 def report(inputs, out: Path) -> tuple[Path, list[Path]]:
-    """summary.csv and the figures in ``out`` from the given gsd.csv files (or directories)."""
+    """summary.csv, best_fit.csv (where a point has sieving or settling) and the figures in ``out`` from
+    the given gsd.csv files (or directories)."""
     curves = collect(inputs)
     table = write_csv(Path(out) / "summary.csv", summary(curves))
+    fits = best_fit(curves)
+    if len(fits["fill"]):
+        write_csv(Path(out) / "best_fit.csv", fits)
     return table, figures(curves, out)

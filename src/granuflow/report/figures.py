@@ -11,18 +11,19 @@ from granuflow.state import ParticleState
 
 
 def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "",
-             sieve_series_mm=None, lower_bound=None) -> Path:
+             sieve_series_mm=None, lower_bound=None, replicates=None) -> Path:
     """Cumulative mass fraction vs scaled size s/d_f, one line with markers per curve, as in the
     study's figures; the sieve apertures (the run's series, if given) are marked on a top axis in mm.
     ``lower_bound``: per curve, the mass fraction whose size is only a lower bound (granules that wrap
-    the periodic slab), shown in its legend entry."""
+    the periodic slab), shown in its legend entry. ``replicates``: per curve, its replicate (another
+    insertion of the same point): replicates k > 0 are drawn dashed in the colour of their label's first curve."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.8, 3.6), dpi=150)
-    draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound)
+    draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound, replicates)
     if title:
         ax.set_title(title, fontsize=9, pad=18 if sieve_series_mm else 6)
     return save_figure(fig, path)
@@ -40,12 +41,13 @@ def save_figure(fig, path: str | Path, dpi=None) -> Path:
     return path
 
 
-def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bound=None) -> None:
+def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bound=None, replicates=None) -> None:
     """The GSD curves on ``ax``: steps from the first positive size (the pan's (0, 0) is not a size),
     a censored top class (size inf: mass only known to be above the top sieve) as an arrow to the
     right with its mass fraction, lower-bound fractions in the legend."""
     markers = "os^Dv<>ph*"
     right = 0.0
+    colour: dict[str, str] = {}  # label -> colour of its first curve (replicates share it)
     for k, (label, gsd) in enumerate(curves):
         size, cum = np.asarray(gsd.size_mm, float), np.asarray(gsd.cum_mass_fraction, float)
         keep = size > 0
@@ -54,8 +56,14 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         note = ""
         if lower_bound is not None and np.isfinite(lower_bound[k]) and lower_bound[k] > 0:
             note = f" ({lower_bound[k]:.0%} wraps the slab: sizes >=)"
+        if replicates is not None and replicates[k] and label in colour:
+            ax.step(x, cum[finite], where="post", lw=1.0, ls="--", color=colour[label],
+                    label=f"{label}, replicate {replicates[k]}" + note)
+            right = max(right, x.max(initial=0.0))
+            continue
         line, = ax.step(x, cum[finite], where="post", lw=1.4, label=label + note)
-        ax.plot(x, cum[finite], markers[k % len(markers)], ms=3.5, color=line.get_color())
+        colour.setdefault(label, line.get_color())
+        ax.plot(x, cum[finite], markers[(len(colour) - 1) % len(markers)], ms=3.5, color=line.get_color())
         if len(x) and not np.isfinite(size[keep]).all():  # censored above the top sieve
             ax.annotate(f"{1 - cum[finite][-1]:.0%} > {size[finite][-1]:g} mm", xy=(x[-1], cum[finite][-1]),
                         xytext=(x[-1] * 1.1 + 0.3, min(cum[finite][-1] + 0.08, 0.97)), fontsize=7,

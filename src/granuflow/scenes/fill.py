@@ -34,9 +34,9 @@ def prepare(study: Study, point, source, deck) -> Plan:
         "drum_mesh": common.add_drum_mesh(study, deck),
         "n_fines": counts.fines, "n_seeds": counts.seeds,
         "ins_radius": common.fmt(study.radius), "ins_ytop": common.fmt(top),
-        "seed_ins_seeds": common.engine_seed(study["seed"], f"fill:{point.fill}:seeds"),
-        "seed_ins_fines": common.engine_seed(study["seed"], f"fill:{point.fill}:fines"),
-        "seed_templates": [common.engine_seed(study["seed"], f"template:{i}") for i in range(4)],
+        "seed_ins_seeds": common.engine_seed(study["seed"], f"fill:{point.fill}{point.suffix}:seeds"),
+        "seed_ins_fines": common.engine_seed(study["seed"], f"fill:{point.fill}{point.suffix}:fines"),
+        "seed_templates": [common.engine_seed(study["seed"], f"template:{i}{point.suffix}") for i in range(4)],
         "settle_chunk": chunk, "max_steps": max_steps, "min_steps": min_steps, "settle_speed": common.fmt(sim["settle_speed"]),
     }
     return Plan(

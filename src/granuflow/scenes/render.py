@@ -38,8 +38,11 @@ def render(study: Study, scene: str, point: Point, out: Path, source: Path | Non
     if spec.needs_liquid and point.liquid is None:
         raise DeckError(f"scene '{scene}' needs --liquid (liquid content on the seeds, e.g. 0.12)")
     if not spec.needs_liquid:
-        point = Point(point.fill)
+        point = Point(point.fill, None, point.replicate)
     src = spec.source(Path(source) if source else None)
+    if src is not None and src.manifest.point.replicate != point.replicate:
+        raise DeckError(f"--from {src.dir} is replicate {src.manifest.point.replicate}, not {point.replicate}; "
+                        f"pass --replicate {src.manifest.point.replicate} or the run of replicate {point.replicate}")
     deck = DeckWriter(Path(out))
     try:
         plan = spec.prepare(study.restrict(spec.reads), point, src, deck)
@@ -54,7 +57,7 @@ def write_run(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, s
     scene = spec.name
     part = study.restrict(spec.reads)
     template = environment(spec.backend).get_template(plan.template)
-    context = {**plan.context, "scene": scene, "point": {"fill": point.fill, "liquid": point.liquid},
+    context = {**plan.context, "scene": scene, "point": point.to_json(),
                "provenance": f"granuflow {__version__}, config {part.hash}"}
     deck.add_text("in.liggghts", template.render(**context, resume=False))
     if plan.resumable:

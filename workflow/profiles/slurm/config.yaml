@@ -22,6 +22,9 @@ jobs: 50
 keep-going: true
 printshellcmds: true
 rerun-incomplete: true
+# What re-runs a finished job: its inputs and its params (each rule's params hold the hash of the config
+# keys its scene reads). Not an edit of a rule's code: a new flag in a shell command must not re-run hours.
+rerun-triggers: [mtime, params, input]
 latency-wait: 60
 # A job killed at its walltime (TIMEOUT) or by a node failure runs again, with attempt x the walltime;
 # fill and granulate resume from their last restart file. Each attempt keeps its own rule log
