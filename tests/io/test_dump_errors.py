@@ -247,3 +247,23 @@ def test_frame_past_the_last_is_a_one_line_error(tmp_path, capsys):
     assert AtomDumpReader(path)[-2].timestep == 0
     err = one_line_error(capsys, ["bridges", path, "--frame", "5", "--out", tmp_path / "e.csv"])  # IndexError today
     assert f"{path}: no frame 5; it has 2 frames" in err
+
+
+def test_large_pair_frames_are_checked_on_an_even_sample(tmp_path, monkeypatch):
+    from granuflow.io import dump
+
+    rng = np.random.default_rng(5)
+    data = atom_table(30, rng)
+    atoms, pairs = tmp_path / "a.dump", tmp_path / "p.dump"
+    write_dump(atoms, "ATOMS", [(7, BOX, COLUMNS, data)], fmt=["%d", "%d"] + ["%.15g"] * 12)
+    names = ["x_i", "y_i", "z_i", "x_j", "y_j", "z_j", "id_i", "id_j", "periodic", "delta"]
+    i, j = np.arange(0, 29), np.arange(1, 30)
+    table = np.column_stack([data[i, 4:7], data[j, 4:7], data[i, 0], data[j, 0], np.zeros(len(i)), np.zeros(len(i))])
+    monkeypatch.setattr(dump, "POSITION_SAMPLE", 8)  # pairs 0, 4, 8, ..., 28
+    table[5, 0] += 1e-3  # off, but not in the sample: left to the network's own id mapping
+    write_dump(pairs, "ENTRIES", [(7, BOX, names, table)], fmt=["%.12g"] * 6 + ["%.0f"] * 3 + ["%.12g"])
+    check_pair_positions(PairDumpReader(pairs)[0], AtomDumpReader(atoms)[0])
+    table[:, 0] += 1e-3  # another run: every pair off, the sample finds it and names the pair's line
+    write_dump(pairs, "ENTRIES", [(7, BOX, names, table)], fmt=["%.12g"] * 6 + ["%.0f"] * 3 + ["%.12g"])
+    with pytest.raises(DumpError, match=r"p.dump: frame 0 \(step 7\), line 10: x_i = "):
+        check_pair_positions(PairDumpReader(pairs)[0], AtomDumpReader(atoms)[0])

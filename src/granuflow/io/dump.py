@@ -667,6 +667,10 @@ def read_state(path: str | Path, frame: int = -1, density: float | None = None) 
 
 # ---------------------------------------------------------------- pair frame vs atom frame
 _PAIR_POSITIONS = (("id_i", ("x_i", "y_i", "z_i")), ("id_j", ("x_j", "y_j", "z_j")))
+#: Pairs whose positions are compared, evenly spread over the frame: another run's positions differ at
+#: almost every pair, and every pair's ids are checked where the network maps them (ParticleState.rows_of).
+#: At 1e6 particles (2.4e6 pairs) the full comparison cost ~0.5 s, as long as the KD-tree it replaces.
+POSITION_SAMPLE = 1 << 16
 
 
 def check_pair_positions(pairs: Frame, atoms: Frame) -> None:
@@ -676,7 +680,7 @@ def check_pair_positions(pairs: Frame, atoms: Frame) -> None:
     (Frame.precision) at the axis's largest coordinate and, on periodic axes, whole box lengths
     (a periodic image), each off by the printed box length's rounding. Without id and pos
     columns there is nothing to compare, and no check. Vectorised: one id lookup per side and
-    a few passes per coordinate column."""
+    a few passes per coordinate column, on at most POSITION_SAMPLE pairs spread over the frame."""
     if len(pairs) == 0 or not all(pairs.has(c) for side in _PAIR_POSITIONS for c in (side[0], *side[1])):
         return
     ids = atoms.column("id").astype(np.int64)
@@ -695,8 +699,10 @@ def check_pair_positions(pairs: Frame, atoms: Frame) -> None:
     # per axis, two reductions (abs(x).max(axis=0) is 5x slower)
     scale = np.array([max(-x[:, a].min(initial=0.0), x[:, a].max(initial=0.0)) for a in range(3)])
     suffix = "the pair dump is not from the run of the atom dump"
+    pick = (np.linspace(0, len(pairs) - 1, POSITION_SAMPLE).astype(np.int64) if len(pairs) > POSITION_SAMPLE
+            else np.arange(len(pairs)))
     for id_col, cols in _PAIR_POSITIONS:
-        pid = pairs.column(id_col).round().astype(np.int64)
+        pid = pairs.column(id_col).take(pick).round().astype(np.int64)
         if dense:
             inside = 0 <= pid.min() and pid.max() <= top
             rows = table.take(pid if inside else np.clip(pid, -1, top + 1))
@@ -707,11 +713,11 @@ def check_pair_positions(pairs: Frame, atoms: Frame) -> None:
             missing = sorted_ids[pos] != pid
         if missing is not None and missing.any():
             e = int(np.argmax(missing))
-            raise DumpError(f"{pairs.where(e)}: atom id {pid[e]} is not in {atoms.path} frame {atoms.index} "
+            raise DumpError(f"{pairs.where(int(pick[e]))}: atom id {pid[e]} is not in {atoms.path} frame {atoms.index} "
                             f"(step {atoms.timestep}): {suffix}")
         xa = x.take(rows, axis=0)  # one gather of whole rows: a third of the cache misses of three
         for axis, col in enumerate(cols):
-            vp = pairs.column(col)
+            vp = pairs.column(col).take(pick)
             d = vp - xa[:, axis]
             (rel_p, abs_p), (rel_a, abs_a) = pairs.precision(col), atom_prec[axis]
             tol = (abs_p + abs_a + (rel_p + rel_a) * scale[axis]) * (1 + 1e-9)
@@ -728,7 +734,7 @@ def check_pair_positions(pairs: Frame, atoms: Frame) -> None:
                 e = int(np.argmax(bad))
                 va = xa[e, axis]
                 raise DumpError(
-                    f"{pairs.where(e)}: {col} = {vp[e]:.10g} m of atom id {pid[e]} is {off[e]:.3g} m from its "
+                    f"{pairs.where(int(pick[e]))}: {col} = {vp[e]:.10g} m of atom id {pid[e]} is {off[e]:.3g} m from its "
                     f"position in {atoms.path} frame {atoms.index} ({va:.10g} m), beyond the printed precision "
                     f"({np.broadcast_to(tol, off.shape)[e]:.2g} m): {suffix}")
 
