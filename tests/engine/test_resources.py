@@ -106,6 +106,10 @@ def test_study_table_sums_the_sweep(study):
     assert sum(r["jobs"] for r in rows) == 3 + 6 + 6
     total = sum(r["core_hours"] for r in rows)
     assert 170 < total < 185  # README "HPC (SLURM)": ~177 core-hours at np = 2 and 4
+    twice = config.Study(config.validate({**study.cfg, "sweep": {**study.cfg["sweep"], "replicates": 2}}, "x"))
+    rows2 = res.study_table(twice, 2)
+    assert sum(r["jobs"] for r in rows2) == 2 * (3 + 6 + 6)
+    assert sum(r["core_hours"] for r in rows2) == pytest.approx(2 * total)
 
 
 @pytest.mark.engine

@@ -107,3 +107,19 @@ def test_best_fit_names_the_resolution_closest_to_sieving(tmp_path):
     assert t["params_tried"][row][0] == "0.5 1"
     other = (t["liquid"] == 0.3) & (t["objective"] == "leiden")
     assert t["best_param"][other][0] == 1 and t["w1_log"][other][0] > 0.1  # the only candidate, far off
+
+
+def test_best_fit_keeps_each_settling_backend_and_breaks_ties_by_resolution(tmp_path):
+    files = _tree(tmp_path / "results")
+    files += [_write(tmp_path / f"results/settle_{b}/gsd.csv", [0.5, 1.5, 3.0], [0.1, 0.5, 1.0], "settle", b,
+                     "final", 0.04, 0.12) for b in ("liggghts", "cfdem")]
+    files.append(_write(tmp_path / "results/g05/gsd.csv", [0.5, 1.5, 3.0], [0.1, 0.5, 1.0], "leiden", "gamma=0.5",
+                        "final", 0.04, 0.12))  # the same curve as gamma 1: a tie
+    comparison.report(files, tmp_path / "out")
+    t = read_csv(tmp_path / "out/best_fit.csv")
+    row = (t["liquid"] == 0.12) & (t["objective"] == "leiden")
+    assert sorted(t["reference"][row]) == ["settle cfdem", "settle liggghts", "sieve"]
+    settle = row & (t["reference"] == "settle cfdem")
+    assert t["best_param"][settle][0] == 0.5 and t["w1_log"][settle][0] == pytest.approx(0.0)
+    comparison.report(files[:1], tmp_path / "out")  # no network curves: the old rows must not stay
+    assert len(read_csv(tmp_path / "out/best_fit.csv")["fill"]) == 0

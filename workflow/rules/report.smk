@@ -7,6 +7,7 @@ rule make_report:
         settle=settle_gsds(),
     output:
         summary=f"{RESULTS}/report/summary.csv",
+        best_fit=f"{RESULTS}/report/best_fit.csv",
     log:
         f"{LOGS}/report.log",
     shell:

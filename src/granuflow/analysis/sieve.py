@@ -147,7 +147,8 @@ def plot(path: str | Path, result: SieveResult, title: str = "") -> Path:
     from granuflow.report.figures import draw_gsd, save_figure
 
     point = result.record.get("point") or {}
-    where = f"f = {point['fill']:g}, L = {point['liquid']:g}, " if point.get("fill") is not None else ""
+    rep = f", replicate {point['replicate']}" if point.get("replicate") else ""
+    where = f"f = {point['fill']:g}, L = {point['liquid']:g}{rep}, " if point.get("fill") is not None else ""
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(9, 3.6))
     labels = ["pan" if a == 0 else f"{a:g}" for a in result.aperture_mm]
     ax1.bar(labels, result.mass / result.total)

@@ -149,7 +149,9 @@ def granules(target, frame, pairs, pair_keywords, density, model_overrides, meth
               "bridge_model": inp.model.as_dict(), "pair_source": "pair dump" if inp.pairs else "kd-tree"}
     write_granules(result, out, inp, params)
     if plot:
-        where = f"f = {inp.point.fill:g}, L = {inp.point.liquid:g}, " if inp.point and inp.point.liquid else ""
+        p = inp.point
+        where = (f"f = {p.fill:g}, L = {p.liquid:g}{f', replicate {p.replicate}' if p.replicate else ''}, "
+                 if p and p.liquid else "")
         t = result.table
         plot_gsd([(f"{method} {result.partition.param}", result.gsd())], out / "gsd.png", result.fine_diameter_mm,
                  f"{where}{inp.frame_name or inp.atoms.name} state, step {state.timestep}", inp.sieve_series_mm,

@@ -12,12 +12,13 @@ from granuflow.cli import cli
 @cli.command()
 @click.argument("results", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Directory for summary.csv and the figures.")
+              help="Directory for summary.csv, best_fit.csv and the figures.")
 def report(results: tuple[Path, ...], out: Path) -> None:
     """Summarise the gsd.csv files RESULTS (a directory: every gsd.csv below it), each identified by
-    its record gsd.json: d10/d50/d90 and KS/W1 against sieving, plus GSD figures per sweep point
-    (all methods), per method (effect of f and of L) and granulated vs control."""
+    its record gsd.json: d10/d50/d90 and KS/W1 against sieving (of the same replicate), the Leiden /
+    CPM resolution closest to sieving and to settling per point (best_fit.csv), plus GSD figures per
+    sweep point (all methods), per method (effect of f and of L) and granulated vs control."""
     from granuflow.report.comparison import report as make_report
 
     table, figs = make_report(results, out)
-    click.echo(f"{table} and {len(figs)} figures in {out}")
+    click.echo(f"{table}, {Path(out) / 'best_fit.csv'} and {len(figs)} figures in {out}")

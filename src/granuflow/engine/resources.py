@@ -149,7 +149,7 @@ def study_table(study: Study, np: int) -> list[dict]:
         for scene in ENGINE_SCENES:
             w = work(study, scene, fill)
             hours = engine_seconds(w, np) / 3600
-            count = 1 if scene == "fill" else len(liquids)
+            count = (1 if scene == "fill" else len(liquids)) * study["sweep"]["replicates"]
             rows.append({"scene": scene, "fill": fill, "jobs": count, "particles": w.particles, "steps": w.steps,
                          "hours": hours, "runtime_min": runtime_minutes(w, np), "mem_mb": mem_mb(w, np),
                          "core_hours": hours * np * count})

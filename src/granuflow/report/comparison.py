@@ -149,19 +149,22 @@ def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
     """Per point (and replicate) and per Leiden objective, the resolution whose final GSD is closest
     (W1 on ln size, on that point's sieve apertures) to sieving and to settling: which gamma would
     have measured what the physical methods measured (beyond the study, issue 14)."""
-    refs = {(c.method, c.fill, c.liquid, c.replicate): c for c in curves
-            if c.method in ("sieve", "settle") and c.frame == "final"}
+    refs = {(c.method, c.param, c.fill, c.liquid, c.replicate): c for c in curves
+            if c.method in ("sieve", "settle") and c.frame == "final"}  # each settling backend its own reference
+    sieves = {(c.fill, c.liquid, c.replicate): c for c in curves if c.method == "sieve" and c.frame == "final"}
     rows = []
-    for (ref_method, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
-        series = refs.get(("sieve", f, q, r), ref).sieve_series_mm
+    for (_, _, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
+        series = sieves.get((f, q, r), ref).sieve_series_mm
         for kind in ("leiden", "cpm"):
-            mine = [c for c in curves if c.kind == kind and c.frame == "final" and (c.fill, c.liquid, c.replicate) == (f, q, r)]
+            mine = sorted((c for c in curves if c.kind == kind and c.frame == "final"
+                           and (c.fill, c.liquid, c.replicate) == (f, q, r)), key=lambda c: float(c.value))
             if not mine:
                 continue
             d = [distances(c.gsd.on_sieves(series), ref.gsd.on_sieves(series), series) for c in mine]
-            k = int(np.argmin([x["w1_log"] for x in d]))
-            rows.append((f, q, r, ref_method, kind, mine[k].value, d[k]["w1_log"], d[k]["ks"], len(mine),
-                         " ".join(sorted(c.value for c in mine))))
+            # ties (a coarse sieve grid) go to the smaller KS, then to the smaller resolution
+            k = min(range(len(mine)), key=lambda i: (round(d[i]["w1_log"], 12), round(d[i]["ks"], 12), i))
+            rows.append((f, q, r, ref.label, kind, mine[k].value, d[k]["w1_log"], d[k]["ks"], len(mine),
+                         " ".join(c.value for c in mine)))
     names = ["fill", "liquid", "replicate", "reference", "objective", "best_param", "w1_log", "ks", "candidates",
              "params_tried"]
     cols = list(zip(*rows)) if rows else [()] * len(names)
@@ -211,11 +214,9 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
 
 
 def report(inputs, out: Path) -> tuple[Path, list[Path]]:
-    """summary.csv, best_fit.csv (where a point has sieving or settling) and the figures in ``out`` from
-    the given gsd.csv files (or directories)."""
+    """summary.csv, best_fit.csv (no rows where no point has sieving or settling) and the figures in
+    ``out`` from the given gsd.csv files (or directories)."""
     curves = collect(inputs)
     table = write_csv(Path(out) / "summary.csv", summary(curves))
-    fits = best_fit(curves)
-    if len(fits["fill"]):
-        write_csv(Path(out) / "best_fit.csv", fits)
+    write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
     return table, figures(curves, out)

@@ -56,8 +56,8 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         note = ""
         if lower_bound is not None and np.isfinite(lower_bound[k]) and lower_bound[k] > 0:
             note = f" ({lower_bound[k]:.0%} wraps the slab: sizes >=)"
-        if replicates is not None and replicates[k] and label in colour:
-            ax.step(x, cum[finite], where="post", lw=1.0, ls="--", color=colour[label],
+        if replicates is not None and replicates[k]:
+            ax.step(x, cum[finite], where="post", lw=1.0, ls="--", color=colour.setdefault(label, f"C{len(colour)}"),
                     label=f"{label}, replicate {replicates[k]}" + note)
             right = max(right, x.max(initial=0.0))
             continue

@@ -143,7 +143,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
 
 def prepare(study: Study, point, source, deck) -> Plan:
     data, liquid = source.granulated_state()
-    return plan(study, data, liquid, deck, period=study["drum"]["thickness"])
+    return plan(study, data, liquid, deck, period=study["drum"]["thickness"], seed_tag=point.suffix)
 
 
 SCENE = Scene("sieve", READS, prepare, starts_from="granulate", needs_liquid=True, wet=True,
