@@ -123,3 +123,20 @@ def test_best_fit_keeps_each_settling_backend_and_breaks_ties_by_resolution(tmp_
     assert t["best_param"][settle][0] == 0.5 and t["w1_log"][settle][0] == pytest.approx(0.0)
     comparison.report(files[:1], tmp_path / "out")  # no network curves: the old rows must not stay
     assert len(read_csv(tmp_path / "out/best_fit.csv")["fill"]) == 0
+
+
+def test_shifts_set_each_effect_against_the_replicate_scatter(tmp_path):
+    files = _tree(tmp_path / "results")  # leiden gamma 1: the same curve at both points and frames
+    coarser = _write(tmp_path / "results/L03r1/gsd.csv", [0.5, 1.5, 3.0], [0.05, 0.4, 1.0], "leiden", "gamma=1",
+                     "final", 0.04, 0.3, replicate=1)
+    comparison.report(files + [coarser], tmp_path / "out")
+    t = read_csv(tmp_path / "out/shifts.csv")
+    leiden = t["method"] == "leiden gamma=1"
+    liquid = leiden & (t["factor"] == "liquid")
+    assert t["shift_log"][liquid][0] == pytest.approx(0.0) and t["replicates"][liquid][0] == 1
+    # the scatter: replicate 1 at L = 0.3 is coarser (on the 1, 2, 4 mm sieves F 0.05 / 0.4 vs 0.1 / 0.5)
+    assert t["scatter_log"][liquid][0] == pytest.approx(0.15 * np.log(2))
+    rotation = leiden & (t["factor"] == "rotation")
+    assert len(t["method"][rotation]) == 2 and set(t["frame_from"][rotation]) == {"start"}
+    sieve = t["method"] == "sieve"
+    assert np.isnan(t["scatter_log"][sieve]).all() and t["shift_log"][sieve][0] == pytest.approx(0.0)

@@ -334,11 +334,23 @@ def distances(a: GSD, b: GSD, grid=None) -> dict[str, float]:
     Both CDFs are steps; they are compared at the union of their sizes, or only at ``grid``
     (a sieve series: then nothing above its top aperture counts, where a sieve only knows
     that the mass is larger). Sizes <= 0 (the pan) are left out of the log axis."""
+    grid = _common_grid(a, b, grid)
+    diff = np.abs(a.at(grid) - b.at(grid))
+    w1 = float(np.sum(diff[:-1] * np.diff(np.log(grid)))) if len(grid) > 1 else 0.0
+    return {"ks": float(diff.max(initial=0.0)), "w1_log": w1}
+
+
+def shift_log(a: GSD, b: GSD, grid=None) -> float:
+    """Signed shift from ``a`` to ``b`` on ln(size): integral (Fa - Fb) d ln s on the grid of
+    ``distances``; > 0 when b lies to the right of a (coarser). Equals W1 when the curves do not cross."""
+    grid = _common_grid(a, b, grid)
+    diff = a.at(grid) - b.at(grid)
+    return float(np.sum(diff[:-1] * np.diff(np.log(grid)))) if len(grid) > 1 else 0.0
+
+
+def _common_grid(a: GSD, b: GSD, grid=None) -> np.ndarray:
     grid = np.union1d(a.size_mm, b.size_mm) if grid is None else np.unique(np.asarray(grid, float))
     grid = grid[(grid > 0) & np.isfinite(grid)]
     # above a censoring size (a sieve's top aperture) one GSD only knows "larger": not compared there
     cap = np.nanmin([a.censored_above_mm, b.censored_above_mm, np.inf])
-    grid = grid[grid <= cap]
-    diff = np.abs(a.at(grid) - b.at(grid))
-    w1 = float(np.sum(diff[:-1] * np.diff(np.log(grid)))) if len(grid) > 1 else 0.0
-    return {"ks": float(diff.max(initial=0.0)), "w1_log": w1}
+    return grid[grid <= cap]

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granuflow.analysis.gsd import GSD, distances, read_gsd_csv
+from granuflow.analysis.gsd import GSD, distances, read_gsd_csv, shift_log
 from granuflow.errors import GranuflowError
 from granuflow.io.tables import write_csv
 from granuflow.report.figures import plot_gsd
@@ -171,6 +171,66 @@ def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
     return {n: np.array(v) for n, v in zip(names, cols)}
 
 
+def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
+    """How far each method's GSD moves between sweep points that differ in one factor (fill level at
+    a liquid content, liquid content at a fill level) and from the wetted, unrotated control to the
+    final state, against the run-to-run scatter. shift_log: the signed shift on ln size
+    (analysis.gsd.shift_log, > 0: coarser at `to`), the mean over the replicates both points have;
+    scatter_log: the rms shift between replicate 0 and each other replicate, over both points
+    (nan with one replicate). All on the first point's sieve apertures."""
+    groups: dict = {}
+    for c in curves:
+        groups.setdefault((c.label, c.frame, c.fill, c.liquid), {})[c.replicate] = c
+
+    def on(c, grid):
+        return c.gsd.on_sieves(grid)
+
+    def spread(reps, grid):
+        base = reps.get(0)
+        others = [on(c, grid) for r, c in sorted(reps.items()) if r and base is not None]
+        return [shift_log(on(base, grid), o, grid) for o in others]
+
+    def row(label, factor, a_at, b_at, a, b):
+        """a_at, b_at: (frame, fill, liquid) of the two points."""
+        grid = next(iter(a.values())).sieve_series_mm
+        common = sorted(set(a) & set(b))
+        if not common:
+            return None
+        moved = [shift_log(on(a[r], grid), on(b[r], grid), grid) for r in common]
+        noise = spread(a, grid) + spread(b, grid)
+        scatter = float(np.sqrt(np.mean(np.square(noise)))) if noise else np.nan
+        mean = float(np.mean(moved))
+        return (label, factor, a_at[1], b_at[1], a_at[2], b_at[2], a_at[0], b_at[0], mean, len(common), scatter,
+                abs(mean) / scatter if scatter > 0 else np.nan,
+                float(np.mean([a[r].gsd.quantile(0.5) for r in common])),
+                float(np.mean([b[r].gsd.quantile(0.5) for r in common])))
+
+    rows = []
+    labels = sorted({k[0] for k in groups})
+    for label in labels:
+        final = {(f, q): reps for (lab, fr, f, q), reps in groups.items() if lab == label and fr == "final"}
+        for q in sorted({q for _, q in final}):
+            fills = sorted(f for f, qq in final if qq == q)
+            for i, f1 in enumerate(fills):
+                for f2 in fills[i + 1:]:
+                    rows.append(row(label, "fill", ("final", f1, q), ("final", f2, q), final[(f1, q)], final[(f2, q)]))
+        for f in sorted({f for f, _ in final}):
+            liquids = sorted(q for ff, q in final if ff == f)
+            for i, q1 in enumerate(liquids):
+                for q2 in liquids[i + 1:]:
+                    rows.append(row(label, "liquid", ("final", f, q1), ("final", f, q2), final[(f, q1)],
+                                    final[(f, q2)]))
+        for (f, q), reps in sorted(final.items()):
+            start = groups.get((label, "start", f, q))
+            if start:
+                rows.append(row(label, "rotation", ("start", f, q), ("final", f, q), start, reps))
+    rows = [r for r in rows if r is not None]
+    names = ["method", "factor", "fill_from", "fill_to", "liquid_from", "liquid_to", "frame_from", "frame_to",
+             "shift_log", "replicates", "scatter_log", "shift_over_scatter", "d50_from_mm", "d50_to_mm"]
+    cols = list(zip(*rows)) if rows else [()] * len(names)
+    return {n: np.array(v) for n, v in zip(names, cols)}
+
+
 def figures(curves: list[Curve], out: Path) -> list[Path]:
     """The study's figures; the replicates of a curve (other insertions) are drawn dashed in its colour."""
     out = Path(out)
@@ -214,9 +274,11 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
 
 
 def report(inputs, out: Path) -> tuple[Path, list[Path]]:
-    """summary.csv, best_fit.csv (no rows where no point has sieving or settling) and the figures in
-    ``out`` from the given gsd.csv files (or directories)."""
+    """summary.csv, best_fit.csv (no rows where no point has sieving or settling), shifts.csv (the
+    effect of f, of L and of the rotation against the replicate scatter) and the figures in ``out``
+    from the given gsd.csv files (or directories)."""
     curves = collect(inputs)
     table = write_csv(Path(out) / "summary.csv", summary(curves))
     write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
+    write_csv(Path(out) / "shifts.csv", shifts(curves))
     return table, figures(curves, out)
