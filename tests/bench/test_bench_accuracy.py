@@ -43,3 +43,33 @@ def test_accuracy_bench_compares_every_method_with_reference_and_scatter(tmp_pat
     assert runs["liquid.max_separation_ratio=1.5"]["bridges"] > runs["reference"]["bridges"]
     assert np.all(np.isfinite(t["w1_log"][t["variant"] != "reference"]))
     assert "| variant |" in table_markdown(res)
+
+
+TABLE = """intro
+
+| variant | np | wall_s | rate | bridges | method | d10_mm | d50_mm | d90_mm | wrapping | singlets | ks | w1_log | w1_over_scatter |
+|---|---|---|---|---|---|---|---|---|---|---|---|---|---|
+| reference | 1 | 100.0 | 1e6 | 10 | leiden gamma 1 | 0.5 | 6 | 8 | 0.8 | 0.2 |  |  |  |
+| scatter (seed) | 1 | 90.0 | 1e6 | 10 | leiden gamma 1 | 0.5 | 6 | 8 | 0.8 | 0.2 | 0.1 | 0.03 |  |
+| seed=7 | 1 | 95.0 | 1e6 | 10 | leiden gamma 1 | 0.5 | 6 | 8 | 0.8 | 0.2 | 0.1 | 0.04 | 1.3 |
+| liquid.max_separation_ratio=1.5 | 1 | 170.0 | 1e6 | 15 | leiden gamma 1 | 0.5 | 6 | 9 | 0.8 | 0.1 | 0.2 | 0.2 | 6.7 |
+
+| method | other table |
+|---|---|
+"""
+
+
+def test_accuracy_tables_pool_their_seed_pairs_into_one_scatter_and_a_figure(tmp_path):
+    from granuflow.bench.accuracy import plot_cost_vs_change, pooled_scatter, read_table
+
+    a, b = tmp_path / "a.md", tmp_path / "b.md"
+    a.write_text(TABLE)
+    b.write_text(TABLE.replace("| seed=7 |", "| seed=8 |").replace("| 0.04 | 1.3 |", "| 0.05 | 1.7 |"))
+    rows = read_table(a)
+    assert len(rows) == 4 and rows[3]["w1_log"] == 0.2 and rows[0]["ks"] is None
+    # seed+1 (in both tables) once, seed=7, seed=8: rms of 0.03, 0.04, 0.05
+    assert pooled_scatter([read_table(a), read_table(b)]) == {"leiden gamma 1": pytest.approx(np.sqrt(0.0050 / 3))}
+    assert plot_cost_vs_change([a, b], tmp_path / "f.png").stat().st_size > 5000
+    (tmp_path / "c.md").write_text("no table here\n")
+    with pytest.raises(ConfigError, match="no `granuflow bench accuracy` table"):
+        read_table(tmp_path / "c.md")

@@ -180,3 +180,83 @@ def _write(result: dict, out: Path) -> None:
         write_csv(out, cols)
     else:
         out.write_text(table_markdown(result))
+
+
+def read_table(path: str | Path) -> list[dict]:
+    """The rows of a table `table_markdown` wrote (numbers as floats, blanks as None)."""
+    text = [ln.strip() for ln in Path(path).read_text().splitlines()]
+    start = next((k for k, ln in enumerate(text) if ln.startswith("| variant |")), None)
+    if start is None:
+        raise ConfigError(f"{path}: no `granuflow bench accuracy` table (a line '| variant | ...')")
+    lines = []
+    for ln in text[start:]:  # the table's own lines: a document may hold other tables after it
+        if not ln.startswith("|"):
+            break
+        lines.append(ln)
+    head = [c.strip() for c in lines[0].strip("|").split("|")]
+    rows = []
+    for ln in lines[2:]:
+        cells = [c.strip() for c in ln.strip("|").split("|")]
+        if len(cells) != len(head):
+            raise ConfigError(f"{path}: a row of {len(cells)} cells under a header of {len(head)}: {ln}")
+        row = {}
+        for name, cell in zip(head, cells):
+            try:
+                row[name] = float(cell) if cell else None
+            except ValueError:
+                row[name] = cell
+        rows.append(row)
+    return rows
+
+
+def _is_scatter(variant: str) -> bool:
+    """Scatter runs: the tool's own, and variants that only change the insertion seed."""
+    return variant.startswith("scatter") or all(k.strip() == "seed" for k in
+                                                (item.partition("=")[0] for item in variant.split(";")))
+
+
+def pooled_scatter(tables: list[list[dict]]) -> dict[str, float]:
+    """Per method, the rms W1 (ln size) of every seed-scatter pair in the tables; a pair in several
+    tables (each run's own `scatter (seed)`: the same next seed) counts once."""
+    pairs: dict[str, dict[str, float]] = {}
+    for rows in tables:
+        for r in rows:
+            if _is_scatter(str(r["variant"])) and r.get("w1_log") is not None:
+                pairs.setdefault(r["method"], {}).setdefault(str(r["variant"]), r["w1_log"])
+    return {m: float(np.sqrt(np.mean(np.square(list(v.values()))))) for m, v in pairs.items()}
+
+
+def plot_cost_vs_change(paths: list[Path], out: Path) -> Path:
+    """Run time against error: per variant and method, wall time over its table's reference and the
+    GSD distance over the pooled seed scatter (`pooled_scatter`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from granuflow.report.figures import save_figure
+
+    tables = [read_table(p) for p in paths]
+    scatter = pooled_scatter(tables)
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=150)
+    markers = dict(zip(sorted(scatter), "os^Dv"))
+    seen = set()
+    for rows in tables:
+        ref = next(r["wall_s"] for r in rows if r["variant"] == "reference")
+        for r in rows:
+            if r["variant"] == "reference" or _is_scatter(str(r["variant"])) or r["method"] not in scatter:
+                continue
+            x, y = r["wall_s"] / ref, max(r["w1_log"] / scatter[r["method"]], 1e-2)
+            ax.plot(x, y, markers[r["method"]], color=f"C{sorted(scatter).index(r['method'])}",
+                    label=None if r["method"] in seen else f"{r['method']} (scatter {scatter[r['method']]:.3f})")
+            seen.add(r["method"])
+            if r["method"] == sorted(scatter)[0]:
+                ax.annotate(str(r["variant"]), (x, y), fontsize=6, xytext=(4, 2), textcoords="offset points")
+    ax.axhline(1.0, color="k", lw=0.8, ls="--")
+    ax.text(ax.get_xlim()[0], 1.05, "seed scatter", fontsize=7, va="bottom")
+    ax.set_yscale("log")
+    ax.set_xlabel("wall time / reference wall time")
+    ax.set_ylabel("GSD change W1(ln s) / seed scatter")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return save_figure(fig, out)

@@ -149,6 +149,19 @@ def bench_accuracy(config: Path, fill: float, liquid: float, vary: tuple[str, ..
     click.echo(table_markdown(res), nl=False)
 
 
+@bench.command("accuracy-plot")
+@click.argument("tables", nargs=-1, required=True, type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="The figure (.png).")
+def bench_accuracy_plot(tables: tuple[Path, ...], out: Path) -> None:
+    """Run time against error from `bench accuracy` tables (.md): each variant's wall time over its
+    reference and its GSD change over the seed scatter pooled from every table's seed pairs."""
+    from granuflow.bench.accuracy import plot_cost_vs_change, pooled_scatter, read_table
+
+    scatter = pooled_scatter([read_table(t) for t in tables])
+    click.echo("seed scatter (rms W1, ln size): " + ", ".join(f"{m} {v:.3f}" for m, v in sorted(scatter.items())))
+    click.echo(f"wrote {plot_cost_vs_change(list(tables), out)}")
+
+
 @bench.command("scaling")
 @click.argument("config", type=click.Path(path_type=Path))
 @click.option("--fills", default="0.04,0.08,0.16", show_default=True, help="Comma-separated fill levels.")
