@@ -140,3 +140,12 @@ def test_shifts_set_each_effect_against_the_replicate_scatter(tmp_path):
     assert len(t["method"][rotation]) == 2 and set(t["frame_from"][rotation]) == {"start"}
     sieve = t["method"] == "sieve"
     assert np.isnan(t["scatter_log"][sieve]).all() and t["shift_log"][sieve][0] == pytest.approx(0.0)
+
+
+def test_summary_reads_the_study_s_landmarks_off_each_curve(tmp_path):
+    # d_f 0.5 mm: 4 d_f = 2 mm; sieves 1, 2, 4 mm (top 4 mm)
+    f = _write(tmp_path / "c/gsd.csv", [0.5, 1.5, 3.0, 9.0], [0.1, 0.25, 0.3, 1.0], "component", "zeta=0.6", "final",
+               0.04, 0.12)
+    t = read_csv(comparison.report([f], tmp_path / "out")[0])
+    assert t["pan"][0] == pytest.approx(0.1) and t["below_4df"][0] == pytest.approx(0.25)
+    assert t["4df_to_top_sieve"][0] == pytest.approx(0.05) and t["above_top_sieve"][0] == pytest.approx(0.7)

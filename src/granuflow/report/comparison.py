@@ -137,12 +137,26 @@ def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
             d = {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
         rows.append((c.kind, c.value, c.frame, c.fill, c.liquid, c.replicate, q["d10_mm"], q["d50_mm"], q["d90_mm"],
-                     c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning))
+                     c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning, *landmarks(c)))
     # d.._mm = inf: the quantile lies above the top sieve (censored_above_mm), a size no sieve measured
     names = ["method", "param", "frame", "fill", "liquid", "replicate", "d10_mm", "d50_mm", "d90_mm", "censored_above_mm",
-             "ks_vs_sieve", "w1_log_vs_sieve", "spanning_mass_fraction"]
+             "ks_vs_sieve", "w1_log_vs_sieve", "spanning_mass_fraction", "pan", "below_4df", "4df_to_top_sieve",
+             "above_top_sieve"]
     cols = list(zip(*rows))
     return {n: np.array(v) for n, v in zip(names, cols)}
+
+
+def landmarks(c: Curve) -> tuple[float, float, float, float]:
+    """The mass fractions the study reads off its figures, on the curve's sieve series: on the pan
+    (below the smallest aperture; free fines for a network method), below 4 d_f (the seed size in the
+    study), between 4 d_f and the top sieve (the plateau of component detection), above the top sieve."""
+    series = np.asarray([a for a in c.sieve_series_mm if a > 0], float)
+    if not len(series):
+        return (np.nan,) * 4
+    g = c.gsd.on_sieves(c.sieve_series_mm)
+    pan, top = float(g.at(series[0])), float(g.at(series[-1]))
+    seed = float(g.at(4 * c.fine_diameter_mm))
+    return pan, seed, top - seed, 1.0 - top
 
 
 def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
