@@ -63,6 +63,9 @@ def test_gsd_over_time_table_and_figure(dumped_run, tmp_path):
     rev = table["revolutions"][table["method"] == "leiden"]
     assert rev[0] == 0.0 and np.all(np.diff(rev) > 0) and rev[-1] == pytest.approx(0.1, rel=1e-3)
     assert np.all((table["free_fines_mass_fraction"] >= 0) & (table["free_fines_mass_fraction"] < 1))
+    for method in ("component", "leiden"):  # each against its own last frame: 0 there, > 0 at the control
+        w1 = table["w1_log_vs_last"][table["method"] == method]
+        assert w1[-1] == 0.0 and w1[0] > 0.0 and np.all(table["ks_vs_last"][table["method"] == method] <= 1)
     files = write_over_time(table, results, tmp_path, "f = 0.1, L = 0.12")
     assert files["figure"].stat().st_size > 5000
     assert files["gsds"].read_text().startswith("frame,step,revolutions,method,param,size_mm")

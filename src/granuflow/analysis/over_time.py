@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from granuflow.analysis.gsd import distances
 from granuflow.analysis.pipeline import find_granules, frame_input, load_network
 from granuflow.errors import DumpError
 from granuflow.io.tables import write_csv
@@ -24,7 +25,8 @@ from granuflow.rundir import COMPLETE, read_manifest
 log = logging.getLogger(__name__)
 
 COLUMNS = ("frame", "step", "revolutions", "method", "param", "d10_mm", "d50_mm", "d90_mm",
-           "free_fines_mass_fraction", "n_granules", "largest_granule_mass_fraction", "spanning_mass_fraction")
+           "free_fines_mass_fraction", "n_granules", "largest_granule_mass_fraction", "spanning_mass_fraction",
+           "ks_vs_last", "w1_log_vs_last")
 
 
 def run_frames(run_dir: str | Path) -> list[tuple[str, int, Path]]:
@@ -98,6 +100,12 @@ def over_time(run_dir: str | Path, methods: list[tuple[str, dict]], frames: str 
                          q["d90_mm"], float(state.mass[fines & lone].sum() / state.mass.sum()), len(t),
                          float(t.mass.max() / t.mass.sum()), float(t.mass[t.spans_period].sum() / t.mass.sum())))
             results.append((name, step, revolutions, res))
+    # how far each frame is from the same method's last frame (on the sieve series): has it stopped changing?
+    last = {(res.partition.method, res.partition.param): res for _, _, _, res in results}
+    for k, (_, _, _, res) in enumerate(results):
+        end = last[(res.partition.method, res.partition.param)]
+        d = distances(res.sieve_gsd(), end.sieve_gsd(), res.sieve_series_mm)
+        rows[k] = (*rows[k], d["ks"], d["w1_log"])
     return {c: np.array(v) for c, v in zip(COLUMNS, zip(*rows))}, results
 
 
