@@ -281,7 +281,7 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
         if s is not None:
             suffix = f"_r{c.replicate}" if c.replicate else ""
             plot([c, s], ["granulated (final)", "wetted, not rotated (start)"],
-                 f"control_{c.method}_{c.value}_f{c.fill:g}_L{c.liquid:g}{suffix}.png",
+                 f"control_{c.kind}_{c.value}_f{c.fill:g}_L{c.liquid:g}{suffix}.png",
                  f"{c.label}: final state vs wetted, unrotated control, f = {c.fill:g}, L = {c.liquid:g}"
                  + (f", replicate {c.replicate}" if c.replicate else ""), (c.fill, c.liquid))
     return made
