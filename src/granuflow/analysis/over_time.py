@@ -101,10 +101,9 @@ def over_time(run_dir: str | Path, methods: list[tuple[str, dict]], frames: str 
                          float(t.mass.max() / t.mass.sum()), float(t.mass[t.spans_period].sum() / t.mass.sum())))
             results.append((name, step, revolutions, res))
     # how far each frame is from the same method's last frame (on the sieve series): has it stopped changing?
-    last = {(res.partition.method, res.partition.param): res for _, _, _, res in results}
+    last = {(res.partition.method, res.partition.param): res.sieve_gsd() for _, _, _, res in results}
     for k, (_, _, _, res) in enumerate(results):
-        end = last[(res.partition.method, res.partition.param)]
-        d = distances(res.sieve_gsd(), end.sieve_gsd(), res.sieve_series_mm)
+        d = distances(res.sieve_gsd(), last[(res.partition.method, res.partition.param)], res.sieve_series_mm)
         rows[k] = (*rows[k], d["ks"], d["w1_log"])
     return {c: np.array(v) for c, v in zip(COLUMNS, zip(*rows))}, results
 
