@@ -101,7 +101,11 @@ def over_time(run_dir: str | Path, methods: list[tuple[str, dict]], frames: str 
                          float(t.mass.max() / t.mass.sum()), float(t.mass[t.spans_period].sum() / t.mass.sum())))
             results.append((name, step, revolutions, res))
     # how far each frame is from the same method's last frame (on the sieve series): has it stopped changing?
-    last = {(res.partition.method, res.partition.param): res.sieve_gsd() for _, _, _, res in results}
+    last: dict = {}
+    for *_, res in reversed(results):  # each method's last frame, binned once
+        key = (res.partition.method, res.partition.param)
+        if key not in last:
+            last[key] = res.sieve_gsd()
     for k, (_, _, _, res) in enumerate(results):
         d = distances(res.sieve_gsd(), last[(res.partition.method, res.partition.param)], res.sieve_series_mm)
         rows[k] = (*rows[k], d["ks"], d["w1_log"])
