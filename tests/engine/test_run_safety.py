@@ -153,3 +153,34 @@ def test_render_of_the_same_config_by_another_path_keeps_the_run(smoke_study, fi
     assert str(again.path) != str(smoke_study.path)
     render(again, "fill", Point(SMOKE_FILL), done)  # identical deck: kept with its products, no error
     assert (done / "run.complete.json").exists() and (done / "post/final.data").exists()
+
+
+@pytest.mark.engine
+def test_more_revolutions_extend_a_completed_run_from_its_restart_files(smoke_study, fill_run, tmp_path):
+    point = Point(SMOKE_FILL, SMOKE_LIQUID)
+    short = _study(smoke_study, drum__revolutions=0.1, simulation__dump_interval=4000,
+                   simulation__restart_interval=4000)
+    deck = render(short, "granulate", point, tmp_path / "gran", source=fill_run)
+    first = run(deck)
+    assert first.resumed_from_step == 0
+    start = (deck / "post/start.atoms").read_bytes()
+
+    longer = _study(smoke_study, drum__revolutions=0.2, simulation__dump_interval=4000,
+                    simulation__restart_interval=4000)
+    render(longer, "granulate", point, deck, source=fill_run)  # no --force: nothing is lost
+    assert not (deck / "run.complete.json").exists() and not (deck / "post/final.atoms").exists()
+    assert (deck / "post/start.atoms").read_bytes() == start
+    record = run(deck)
+    last_restart = max(s for s in range(4000, first.steps + 1, 4000))
+    assert record.resumed_from_step == last_restart and record.steps == longer.granulate_steps()
+    snaps = sorted(int(p.name.split(".")[1]) for p in deck.glob("dumps/atoms.*.atoms"))
+    assert snaps == list(range(4000, longer.granulate_steps() + 1, 4000))
+
+    # Anything else changed as well, or fewer revolutions: another run, which needs --force.
+    other = _study(smoke_study, drum__revolutions=0.3, simulation__dump_interval=4000,
+                   simulation__restart_interval=4000, liquid__viscosity=2e-3)
+    with pytest.raises(DeckError, match="holds a completed 'granulate' run"):
+        render(other, "granulate", point, deck, source=fill_run)
+    with pytest.raises(DeckError, match="holds a completed 'granulate' run"):
+        render(short, "granulate", point, deck, source=fill_run)
+    assert (deck / "run.complete.json").exists()

@@ -43,6 +43,9 @@ class Scene:
     needs_liquid: bool = False
     wet: bool = False  # the deck has liquid bridges: the manifest records the bridge model
     description: str = ""
+    #: The config key that only lengthens the run (granulate: drum.revolutions): raising it extends a
+    #: rendered run from its restart files instead of starting over.
+    length_key: str | None = None
 
     def source(self, directory: Path | None) -> "Source | None":
         """The completed run this scene starts from; DeckError if it is not usable."""

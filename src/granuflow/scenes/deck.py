@@ -15,7 +15,7 @@ import meshio
 
 from granuflow.errors import DeckError
 from granuflow.geometry.drum import write_stl
-from granuflow.rundir import COMPLETE, MANIFEST, Manifest, read_manifest, sha256, write_manifest
+from granuflow.rundir import COMPLETE, FAILED, MANIFEST, Manifest, read_manifest, sha256, write_manifest
 
 
 @dataclass
@@ -60,14 +60,23 @@ class DeckWriter:
         shutil.copyfile(src, self.path(rel))
         return self.added(rel)
 
-    def commit(self, manifest: Manifest, force: bool = False) -> Path:
+    def staged(self, manifest: Manifest) -> Manifest:
+        """``manifest`` with the files staged so far."""
+        return dataclasses.replace(manifest, files=dict(sorted(self.files.items())))
+
+    def commit(self, manifest: Manifest, force: bool = False, extend: bool = False) -> Path:
         """Move the staged deck to `out`. Re-rendering an identical deck keeps the existing one,
-        with its run products and restart files, so that an interrupted run can still resume."""
-        manifest = dataclasses.replace(manifest, files=dict(sorted(self.files.items())))
+        with its run products and restart files, so that an interrupted run can still resume.
+        ``extend``: the deck replaces the one in `out` but its run's restart files, dumps and log stay,
+        so that the run carries on from its last restart (a longer run of the same deck)."""
+        manifest = self.staged(manifest)
         write_manifest(self.staging, manifest)
         old = _existing(self.out)
         if old is not None and old.same_deck(manifest):
             self.discard()
+            return self.out
+        if extend and old is not None:
+            self._replace_deck(old)
             return self.out
         if self.out.exists():
             if not (self.out / MANIFEST).exists() and any(self.out.iterdir()):
@@ -84,6 +93,21 @@ class DeckWriter:
 
     def discard(self) -> None:
         shutil.rmtree(self.staging, ignore_errors=True)
+
+    def _replace_deck(self, old: Manifest) -> None:
+        # The old run's completion goes first: until the longer run ends, the directory is not complete.
+        for name in (COMPLETE, FAILED):
+            (self.out / name).unlink(missing_ok=True)
+        for rel in old.run.outputs:  # the shorter run's end state is not this run's
+            if rel not in old.run.resume_keeps:
+                (self.out / rel).unlink(missing_ok=True)
+        for rel in old.files:
+            (self.out / rel).unlink(missing_ok=True)
+        for rel in [*self.files, MANIFEST]:
+            target = self.out / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(self.staging / rel, target)
+        self.discard()
 
 
 def _existing(out: Path) -> Manifest | None:

@@ -86,4 +86,4 @@ def prepare(study: Study, point, source, deck) -> Plan:
 
 
 SCENE = Scene("granulate", READS, prepare, starts_from="fill", needs_liquid=True, wet=True,
-              description="seeds wetted with liquid content L, drum rotated")
+              description="seeds wetted with liquid content L, drum rotated", length_key="drum.revolutions")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import logging
 import platform
 from pathlib import Path
 
@@ -11,10 +13,13 @@ from granuflow import __version__
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.resources import template_dir
-from granuflow.rundir import FORMAT, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, sha256
+from granuflow.rundir import (FORMAT, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, read_manifest,
+                              sha256)
 from granuflow.scenes import common, registry
 from granuflow.scenes.base import Scene
 from granuflow.scenes.deck import DeckWriter
+
+log = logging.getLogger(__name__)
 
 
 def environment(backend: str = "liggghts") -> jinja2.Environment:
@@ -43,10 +48,15 @@ def render(study: Study, scene: str, point: Point, out: Path, source: Path | Non
     if src is not None and src.manifest.point.replicate != point.replicate:
         raise DeckError(f"--from {src.dir} is replicate {src.manifest.point.replicate}, not {point.replicate}; "
                         f"pass --replicate {src.manifest.point.replicate} or the run of replicate {point.replicate}")
+    extends = _extended_run(study, spec, point, Path(out), src)
     deck = DeckWriter(Path(out))
     try:
         plan = spec.prepare(study.restrict(spec.reads), point, src, deck)
-        return write_run(study, spec, point, plan, deck, src, force)
+        if extends is not None:
+            log.info("%s: extending the %s run from %s = %s to %s (from its restart files)", out, spec.name,
+                     spec.length_key, extends, _value(study.cfg, spec.length_key))
+        return deck.commit(build_manifest(study, spec, point, plan, deck, src), force=force,
+                           extend=extends is not None)
     except BaseException:
         deck.discard()
         raise
@@ -54,6 +64,44 @@ def render(study: Study, scene: str, point: Point, out: Path, source: Path | Non
 
 def write_run(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, src=None, force: bool = False) -> Path:
     """The deck of a prepared plan (templates rendered) and its manifest, committed into place."""
+    return deck.commit(build_manifest(study, spec, point, plan, deck, src), force=force)
+
+
+def _value(cfg: dict, key: str):
+    section, _, sub = key.partition(".")
+    return cfg.get(section, {}).get(sub)
+
+
+def _extended_run(study: Study, spec: Scene, point: Point, out: Path, src) -> object | None:
+    """The old length when ``out`` holds a run of this deck with only ``spec.length_key`` raised (its
+    restart files can carry it on); None otherwise. Decided by rendering the deck again at the old
+    length: the run extends only if that render is the deck on disk."""
+    if spec.length_key is None:
+        return None
+    try:
+        old = read_manifest(out)
+    except (DeckError, OSError):
+        return None
+    if old.scene != spec.name or old.backend != spec.backend or not old.run.resumable:
+        return None
+    before, now_ = _value(old.config.values, spec.length_key), _value(study.cfg, spec.length_key)
+    if before is None or now_ is None or not now_ > before:
+        return None
+    cfg = copy.deepcopy(study.cfg)
+    section, _, sub = spec.length_key.partition(".")
+    cfg[section][sub] = before
+    shorter = Study(cfg, study.path)
+    probe = DeckWriter(out)
+    try:
+        plan = spec.prepare(shorter.restrict(spec.reads), point, src, probe)
+        same = old.same_deck(probe.staged(build_manifest(shorter, spec, point, plan, probe, src)))
+    finally:
+        probe.discard()
+    return before if same else None
+
+
+def build_manifest(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, src=None) -> Manifest:
+    """Render a prepared plan's templates into the deck and describe it (the manifest to commit)."""
     scene = spec.name
     part = study.restrict(spec.reads)
     template = environment(spec.backend).get_template(plan.template)
@@ -80,7 +128,7 @@ def write_run(study: Study, spec: Scene, point: Point, plan, deck: DeckWriter, s
                     vmax_limit=plan.vmax_limit, expect=plan.expect, np=1 if plan.driver else engine["np"],
                     launcher="none" if plan.driver else engine["launcher"], driver=plan.driver),
         info=plan.info, files={}, created=now(), granuflow=__version__, python=platform.python_version())
-    return deck.commit(manifest, force=force)
+    return manifest
 
 
 def _source_info(source: Path) -> dict:
