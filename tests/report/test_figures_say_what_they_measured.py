@@ -4,6 +4,7 @@ sizes are shown, every figure names its sweep point and frame, top-axis labels d
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import matplotlib
 
@@ -76,3 +77,25 @@ def test_every_report_figure_names_its_point_and_frame(tmp_path, monkeypatch):
     # each title names what it holds fixed (a sweep over L names f) and the frame(s) it shows
     assert len(titles) == 5 and all("f = 0.1" in t and "final" in t for t in titles)
     assert all("L = " in t for t in titles if "effect of liquid" not in t)
+
+
+def test_effect_figures_draw_each_curves_control_dotted_in_its_colour(tmp_path, monkeypatch):
+    files = []
+    for frame in ("final", "start"):
+        for q in (0.12, 0.3):
+            rec = {"frame": frame, "point": {"fill": 0.1, "liquid": q}, "sieve_series_mm": [0, 1, 2, 4], "run": "r"}
+            files.append(write_gsd(tmp_path / f"{frame}{q}/gsd.csv", GSD(np.array([1.0, 3.0]), np.array([0.5, 1.0])),
+                                   "leiden", "gamma=1", 0.5, rec))
+    drawn = {}
+    monkeypatch.setattr(comparison, "plot_gsd", lambda curves, path, d_f, title, series, lb, reps, ctrl:
+                        drawn.setdefault(Path(path).name, ([lab for lab, _ in curves], ctrl)) and path)
+    comparison.figures(comparison.collect(files), tmp_path / "out")
+    labels, ctrl = drawn["leiden_1_liquid_f0.1.png"]
+    assert labels == ["L = 0.12", "L = 0.3", "L = 0.12", "L = 0.3"] and ctrl == [False, False, True, True]
+    assert drawn["control_leiden_1_f0.1_L0.12.png"][1] == [False, False]  # the control figure has it already
+    fig, ax = plt.subplots()
+    g = GSD(np.array([1.0, 3.0]), np.array([0.5, 1.0]))
+    draw_gsd(ax, [("L = 0.12", g), ("L = 0.12", g)], 0.5, controls=[False, True])
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["L = 0.12", "L = 0.12, control (not rotated)"]
+    assert ax.lines[-1].get_linestyle() == ":" and ax.lines[-1].get_color() == ax.lines[0].get_color()
+    plt.close(fig)

@@ -246,17 +246,25 @@ def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
 
 
 def figures(curves: list[Curve], out: Path) -> list[Path]:
-    """The study's figures; the replicates of a curve (other insertions) are drawn dashed in its colour."""
+    """The study's figures; the replicates of a curve (other insertions) are drawn dashed in its colour,
+    the wetted, unrotated control of each network method's curve (replicate 0) dotted."""
     out = Path(out)
     made = []
     final = sorted((c for c in curves if c.frame == "final"), key=lambda c: c.replicate)
     d_f = curves[0].fine_diameter_mm
     series = {(c.fill, c.liquid): c.sieve_series_mm for c in curves if c.method == "sieve"}
     ticks = series.get((curves[0].fill, curves[0].liquid), curves[0].sieve_series_mm)
+    starts = {(c.method, c.param, c.fill, c.liquid, c.replicate): c for c in curves if c.frame == "start"}
 
-    def plot(sel, labels, name, title, point=None):
-        made.append(plot_gsd(list(zip(labels, (c.gsd for c in sel))), out / name, d_f, title,
-                             series.get(point, ticks), [c.spanning for c in sel], [c.replicate for c in sel]))
+    def start_of(c):
+        return starts.get((c.method, c.param, c.fill, c.liquid, c.replicate))
+
+    def plot(sel, labels, name, title, point=None, with_controls=True):
+        label_of = dict(zip(map(id, sel), labels))
+        ctrl = [(label_of[id(c)], start_of(c)) for c in sel if with_controls and not c.replicate and start_of(c)]
+        made.append(plot_gsd([*zip(labels, (c.gsd for c in sel)), *((lab, s.gsd) for lab, s in ctrl)], out / name,
+                             d_f, title, series.get(point, ticks), [c.spanning for c in sel] + [s.spanning for _, s in ctrl],
+                             [c.replicate for c in sel] + [0] * len(ctrl), [False] * len(sel) + [True] * len(ctrl)))
 
     for f, q in sorted({(c.fill, c.liquid) for c in final}):
         here = [c for c in final if (c.fill, c.liquid) == (f, q)]
@@ -275,15 +283,14 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
             if len({c.liquid for c in sel}) > 1:
                 plot(sel, [f"L = {c.liquid:g}" for c in sel], f"{name}_liquid_f{f:g}.png",
                      f"{sel[0].label}: effect of liquid content, f = {f:g}, final state")
-    starts = {(c.method, c.param, c.fill, c.liquid, c.replicate): c for c in curves if c.frame == "start"}
     for c in final:
-        s = starts.get((c.method, c.param, c.fill, c.liquid, c.replicate))
+        s = start_of(c)
         if s is not None:
             suffix = f"_r{c.replicate}" if c.replicate else ""
             plot([c, s], ["granulated (final)", "wetted, not rotated (start)"],
                  f"control_{c.kind}_{c.value}_f{c.fill:g}_L{c.liquid:g}{suffix}.png",
                  f"{c.label}: final state vs wetted, unrotated control, f = {c.fill:g}, L = {c.liquid:g}"
-                 + (f", replicate {c.replicate}" if c.replicate else ""), (c.fill, c.liquid))
+                 + (f", replicate {c.replicate}" if c.replicate else ""), (c.fill, c.liquid), with_controls=False)
     return made
 
 

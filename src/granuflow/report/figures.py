@@ -11,19 +11,20 @@ from granuflow.state import ParticleState
 
 
 def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "",
-             sieve_series_mm=None, lower_bound=None, replicates=None) -> Path:
+             sieve_series_mm=None, lower_bound=None, replicates=None, controls=None) -> Path:
     """Cumulative mass fraction vs scaled size s/d_f, one line with markers per curve, as in the
     study's figures; the sieve apertures (the run's series, if given) are marked on a top axis in mm.
     ``lower_bound``: per curve, the mass fraction whose size is only a lower bound (granules that wrap
     the periodic slab), shown in its legend entry. ``replicates``: per curve, its replicate (another
-    insertion of the same point): replicates k > 0 are drawn dashed in the colour of their label's first curve."""
+    insertion of the same point): replicates k > 0 are drawn dashed in the colour of their label's first curve.
+    ``controls``: per curve, True for the wetted, unrotated control of its label's curve (dotted, same colour)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(4.8, 3.6), dpi=150)
-    draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound, replicates)
+    draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound, replicates, controls)
     if title:
         ax.set_title(title, fontsize=9, pad=18 if sieve_series_mm else 6)
     return save_figure(fig, path)
@@ -41,7 +42,8 @@ def save_figure(fig, path: str | Path, dpi=None) -> Path:
     return path
 
 
-def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bound=None, replicates=None) -> None:
+def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bound=None, replicates=None,
+             controls=None) -> None:
     """The GSD curves on ``ax``: steps from the first positive size (the pan's (0, 0) is not a size),
     a censored top class (size inf: mass only known to be above the top sieve) as an arrow to the
     right with its mass fraction, lower-bound fractions in the legend."""
@@ -56,9 +58,11 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         note = ""
         if lower_bound is not None and np.isfinite(lower_bound[k]) and lower_bound[k] > 0:
             note = f" ({lower_bound[k]:.0%} wraps the slab: sizes >=)"
-        if replicates is not None and replicates[k]:
-            ax.step(x, cum[finite], where="post", lw=1.0, ls="--", color=colour.setdefault(label, f"C{len(colour)}"),
-                    label=f"{label}, replicate {replicates[k]}" + note)
+        replicate = replicates is not None and replicates[k]
+        if replicate or (controls is not None and controls[k]):
+            ax.step(x, cum[finite], where="post", lw=1.0, ls="--" if replicate else ":",
+                    color=colour.setdefault(label, f"C{len(colour)}"),
+                    label=f"{label}, " + (f"replicate {replicates[k]}" if replicate else "control (not rotated)") + note)
             right = max(right, x.max(initial=0.0))
             continue
         line, = ax.step(x, cum[finite], where="post", lw=1.4, label=label + note)
