@@ -95,6 +95,17 @@ def test_job_holds_every_resource(study):
     assert job["runtime"] == 2 * res.runtime_minutes(res.work(study, "granulate", 0.08), 2)
 
 
+def test_settle_jobs_ask_for_one_rank_and_their_measured_time(study):
+    """The settle scene's driver runs one rank: np = 4 must not ask for 4 tasks. Its estimate at
+    f = 4 % reproduces the measured ~30 min per point (docs/settling.md), times the 1.5 margin."""
+    job = res.job(study, "settle", 0.04, 4)
+    assert job["tasks"] == 1 and "mpi" not in job
+    w = res.work(study, "settle", 0.04)
+    assert w.particles == study.counts(0.04).fines + study.counts(0.04).seeds
+    assert 25 * 60 < res.engine_seconds(w, 1) < 35 * 60
+    assert res.job(study, "settle", 0.16, 4)["runtime"] > 2 * 60  # the analysis default (60 min) would kill it
+
+
 def test_unknown_scene_is_refused(study):
     with pytest.raises(ConfigError, match="no run-time estimate"):
         res.work(study, "report", 0.04)
@@ -102,13 +113,13 @@ def test_unknown_scene_is_refused(study):
 
 def test_study_table_sums_the_sweep(study):
     rows = res.study_table(study, 2)
-    assert len(rows) == 3 * 3
-    assert sum(r["jobs"] for r in rows) == 3 + 6 + 6
+    assert len(rows) == 3 * 4
+    assert sum(r["jobs"] for r in rows) == 3 + 6 + 6 + 6
     total = sum(r["core_hours"] for r in rows)
-    assert 170 < total < 185  # README "HPC (SLURM)": ~177 core-hours at np = 2 and 4
+    assert 180 < total < 195  # README "HPC (SLURM)": ~186 core-hours at np = 2 and 4
     twice = config.Study(config.validate({**study.cfg, "sweep": {**study.cfg["sweep"], "replicates": 2}}, "x"))
     rows2 = res.study_table(twice, 2)
-    assert sum(r["jobs"] for r in rows2) == 2 * (3 + 6 + 6)
+    assert sum(r["jobs"] for r in rows2) == 2 * (3 + 6 + 6 + 6)
     assert sum(r["core_hours"] for r in rows2) == pytest.approx(2 * total)
 
 

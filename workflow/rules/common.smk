@@ -72,10 +72,12 @@ def engine_resources(scene):
     at this fill level; a retry (--retries, after a TIMEOUT) asks for attempt x the walltime."""
     from granuflow.engine import resources as gf_resources
 
-    def estimate(key):
-        return lambda wildcards, attempt: gf_resources.job(STUDY, scene, float(wildcards.fill), NP, attempt)[key]
+    np_ = 1 if scene in gf_resources.ONE_RANK else NP
 
-    return {**gf_resources.slurm_tasks(NP),
+    def estimate(key):
+        return lambda wildcards, attempt: gf_resources.job(STUDY, scene, float(wildcards.fill), np_, attempt)[key]
+
+    return {**gf_resources.slurm_tasks(np_),
             **{key: estimate(key) for key in ("runtime", "mem_mb", "mem_mb_per_cpu")}}
 
 

@@ -12,8 +12,7 @@ rule run_settle:
         config=scene_hash("settle", "liggghts"),
     threads: 1
     resources:
-        tasks=1,
-        cpus_per_task=1,
+        **engine_resources("settle"),
     shell:
         "(granuflow render \"$GRANUFLOW_CONFIG\" --scene settle --backend liggghts --fill {wildcards.fill} --replicate '{wildcards.rep}' --liquid {wildcards.liquid}"
         " --from $(dirname {input.run}) --out $(dirname {output.gsd})/deck --force"

@@ -39,8 +39,12 @@ RANK_EFFICIENCY = 0.85
 #: thin drum slice; communication dominates on smaller sub-domains).
 MIN_PARTICLES_PER_RANK = 2000
 #: Cost of a particle-step relative to the granulate scene. Sieve: measured 1.6x on the smoke case
-#: (0.94e6 vs 1.5e6 particle-steps/s: every particle near a wire mesh), taken as 2.
-SCENE_COST = {"fill": 1.0, "granulate": 1.0, "sieve": 2.0}
+#: (0.94e6 vs 1.5e6 particle-steps/s: every particle near a wire mesh), taken as 2. Settle (embedded
+#: fluid, liggghts backend): the f = 4 % bed, 0.02 s in 24 s on one core (1.22e6 particle-steps/s
+#: with the fluid, docs/settling.md), 1.5x.
+SCENE_COST = {"fill": 1.0, "granulate": 1.0, "sieve": 2.0, "settle": 1.5}
+#: Scenes that run on one rank whatever engine.np says (the settle scene's coupled driver).
+ONE_RANK = ("settle",)
 SAFETY = 1.5
 SETUP_MINUTES = 5  # job start, snakemake in the job, render, final dumps
 MIN_MINUTES = 10
@@ -89,6 +93,10 @@ def work(study: Study, scene: str, fill: float) -> Work:
         cfg = study["sieve"]
         copies = cell_periods(cfg["apertures"], study["drum"]["thickness"], cfg["wire_tolerance"])
         return Work(scene, n * copies, sieve_steps(study))
+    if scene == "settle":  # one drum slab in the column (the liggghts backend)
+        from granuflow.scenes.settle_liggghts import timing
+
+        return Work(scene, n, timing(study).steps)
     raise ConfigError(f"no run-time estimate for scene '{scene}'; engine scenes: {', '.join(ENGINE_SCENES)}")
 
 
@@ -135,6 +143,7 @@ def slurm_tasks(np: int) -> dict:
 
 def job(study: Study, scene: str, fill: float, np: int, attempt: int = 1) -> dict:
     """Every resource of one engine job: the task layout, runtime (min), mem_mb and mem_mb_per_cpu."""
+    np = 1 if scene in ONE_RANK else np
     w = work(study, scene, fill)
     mem = mem_mb(w, np)
     return {**slurm_tasks(np), "runtime": runtime_minutes(w, np, attempt), "mem_mb": mem,
@@ -147,10 +156,11 @@ def study_table(study: Study, np: int) -> list[dict]:
     liquids = study["sweep"]["liquid_contents"]
     for fill in study["sweep"]["fill_levels"]:
         for scene in ENGINE_SCENES:
+            ranks = 1 if scene in ONE_RANK else np
             w = work(study, scene, fill)
-            hours = engine_seconds(w, np) / 3600
+            hours = engine_seconds(w, ranks) / 3600
             count = (1 if scene == "fill" else len(liquids)) * study["sweep"]["replicates"]
             rows.append({"scene": scene, "fill": fill, "jobs": count, "particles": w.particles, "steps": w.steps,
-                         "hours": hours, "runtime_min": runtime_minutes(w, np), "mem_mb": mem_mb(w, np),
-                         "core_hours": hours * np * count})
+                         "hours": hours, "runtime_min": runtime_minutes(w, ranks), "mem_mb": mem_mb(w, ranks),
+                         "core_hours": hours * ranks * count, "np": ranks})
     return rows
