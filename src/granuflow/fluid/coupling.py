@@ -121,6 +121,7 @@ class CoupledRun:
         self.state: dict[str, np.ndarray] = {}
         self._setup_done = False
         self._started = False
+        self._kernel: tuple = (None, {})  # (positions, weights on grids u, v, c): reused while they hold
 
     # ----------------------------------------------------------------- setup
     def setup(self) -> None:
@@ -152,7 +153,7 @@ class CoupledRun:
             self._clipped = 0
             return
         vol = 4.0 / 3.0 * np.pi * st["radius"] ** 3
-        w = self.grid.weights(st["x"], "c", self.half_width(st["radius"]))
+        w = self._weights(st)["c"]
         phi = (w.T @ vol).reshape(self.grid.shape("c")) / self.grid.cell_volume
         eps = 1.0 - phi
         self._clipped = int((eps < self.params.eps_min).sum())
@@ -161,10 +162,21 @@ class CoupledRun:
     def half_width(self, radius) -> np.ndarray:
         return kernel_half_width(2.0 * np.asarray(radius, float), self.params.kernel)
 
-    def fluid_at(self, x, radius):
-        """(u_f per particle (n, 3), eps per particle, kernel weights per component)."""
-        half = self.half_width(radius)
-        weights = {c: self.grid.weights(x, "c" if c == "w" else c, half) for c in COMPONENTS}
+    def _weights(self, st) -> dict:
+        """Kernel weights of the particles at ``st``'s positions on the u, v and cell-centre grids,
+        built once per state: the end of one interval (eps, solid flux) is the start of the next."""
+        x, cached = self._kernel
+        if x is not st["x"]:
+            half = self.half_width(st["radius"])
+            cached = {g: self.grid.weights(st["x"], g, half) for g in ("u", "v", "c")}
+            self._kernel = (st["x"], cached)
+        return cached
+
+    def fluid_at(self, x, radius, st=None):
+        """(u_f per particle (n, 3), eps per particle, kernel weights per component); ``st``: the state
+        these positions are from (its weights are reused)."""
+        w = self._weights(st if st is not None else {"x": x, "radius": radius})
+        weights = {c: w["c" if c == "w" else c] for c in COMPONENTS}
         if self.params.frozen:
             return np.zeros((len(x), 3)), np.ones(len(x)), weights
         uf = np.stack([weights[c] @ self.fluid.velocity(c).ravel() for c in COMPONENTS], axis=1)
@@ -175,7 +187,7 @@ class CoupledRun:
         vol = 4.0 / 3.0 * np.pi * st["radius"] ** 3
         out = {}
         for k, c in enumerate(("u", "v")):
-            w = self.grid.weights(st["x"], c, self.half_width(st["radius"]))
+            w = self._weights(st)[c]
             s = (w.T @ (vol * st["v"][:, k])).reshape(self.grid.shape(c)) / self.grid.cell_volume
             s[self.grid.wall_mask(c)] = 0.0  # particles do not cross walls
             out[c] = s
@@ -245,7 +257,7 @@ class CoupledRun:
                 raise EngineError("no particles left in the coupled run")
             d = 2.0 * st["radius"]
             vol = np.pi / 6.0 * d**3
-            uf, eps_p, weights = self.fluid_at(st["x"], st["radius"])
+            uf, eps_p, weights = self.fluid_at(st["x"], st["radius"], st)
             slip = np.linalg.norm(uf - st["v"], axis=1)
             beta = drag_laws.drag_beta(p.law, d, slip, eps_p, p.rho, p.mu)
             fb = (-p.rho * vol)[:, None] * g_vec[None, :] if p.buoyancy else np.zeros((len(d), 3))
