@@ -132,8 +132,11 @@ def test_shifts_set_each_effect_against_the_replicate_scatter(tmp_path):
     comparison.report(files + [coarser], tmp_path / "out")
     t = read_csv(tmp_path / "out/shifts.csv")
     leiden = t["method"] == "leiden gamma=1"
-    liquid = leiden & (t["factor"] == "liquid")
+    liquid = leiden & (t["factor"] == "liquid") & (t["frame_to"] == "final")
     assert t["shift_log"][liquid][0] == pytest.approx(0.0) and t["replicates"][liquid][0] == 1
+    # the control's own effect of L (network size and wetting alone), frame start at both points
+    control = leiden & (t["factor"] == "liquid") & (t["frame_from"] == "start")
+    assert len(t["method"][control]) == 1 and t["frame_to"][control][0] == "start"
     # the scatter: replicate 1 at L = 0.3 is coarser (on the 1, 2, 4 mm sieves F 0.05 / 0.4 vs 0.1 / 0.5)
     assert t["scatter_log"][liquid][0] == pytest.approx(0.15 * np.log(2))
     rotation = leiden & (t["factor"] == "rotation")

@@ -187,8 +187,8 @@ def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
 
 def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
     """How far each method's GSD moves between sweep points that differ in one factor (fill level at
-    a liquid content, liquid content at a fill level) and from the wetted, unrotated control to the
-    final state, against the run-to-run scatter. shift_log: the signed shift on ln size
+    a liquid content, liquid content at a fill level; in the final state and in the wetted, unrotated
+    control) and from the control to the final state, against the run-to-run scatter. shift_log: the signed shift on ln size
     (analysis.gsd.shift_log, > 0: coarser at `to`), the mean over the replicates both points have;
     scatter_log: the rms shift between replicate 0 and each other replicate, over both points
     (nan with one replicate). All on the first point's sieve apertures."""
@@ -196,13 +196,10 @@ def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
     for c in curves:
         groups.setdefault((c.label, c.frame, c.fill, c.liquid), {})[c.replicate] = c
 
-    def on(c, grid):
-        return c.gsd.on_sieves(grid)
-
     def spread(reps, grid):
         base = reps.get(0)
-        others = [on(c, grid) for r, c in sorted(reps.items()) if r and base is not None]
-        return [shift_log(on(base, grid), o, grid) for o in others]
+        others = [c.gsd.on_sieves(grid) for r, c in sorted(reps.items()) if r and base is not None]
+        return [shift_log(base.gsd.on_sieves(grid), o, grid) for o in others]
 
     def row(label, factor, a_at, b_at, a, b):
         """a_at, b_at: (frame, fill, liquid) of the two points."""
@@ -210,7 +207,7 @@ def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
         common = sorted(set(a) & set(b))
         if not common:
             return None
-        moved = [shift_log(on(a[r], grid), on(b[r], grid), grid) for r in common]
+        moved = [shift_log(a[r].gsd.on_sieves(grid), b[r].gsd.on_sieves(grid), grid) for r in common]
         noise = spread(a, grid) + spread(b, grid)
         scatter = float(np.sqrt(np.mean(np.square(noise)))) if noise else np.nan
         mean = float(np.mean(moved))
@@ -220,20 +217,21 @@ def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
                 float(np.mean([b[r].gsd.quantile(0.5) for r in common])))
 
     rows = []
-    labels = sorted({k[0] for k in groups})
-    for label in labels:
+    for label in sorted({k[0] for k in groups}):
+        # the control (frame start) too: its shift with f is network size alone, nothing has granulated
+        for frame in ("start", "final"):
+            at = {(f, q): reps for (lab, fr, f, q), reps in groups.items() if lab == label and fr == frame}
+            for q in sorted({q for _, q in at}):
+                fills = sorted(f for f, qq in at if qq == q)
+                for i, f1 in enumerate(fills):
+                    for f2 in fills[i + 1:]:
+                        rows.append(row(label, "fill", (frame, f1, q), (frame, f2, q), at[(f1, q)], at[(f2, q)]))
+            for f in sorted({f for f, _ in at}):
+                liquids = sorted(q for ff, q in at if ff == f)
+                for i, q1 in enumerate(liquids):
+                    for q2 in liquids[i + 1:]:
+                        rows.append(row(label, "liquid", (frame, f, q1), (frame, f, q2), at[(f, q1)], at[(f, q2)]))
         final = {(f, q): reps for (lab, fr, f, q), reps in groups.items() if lab == label and fr == "final"}
-        for q in sorted({q for _, q in final}):
-            fills = sorted(f for f, qq in final if qq == q)
-            for i, f1 in enumerate(fills):
-                for f2 in fills[i + 1:]:
-                    rows.append(row(label, "fill", ("final", f1, q), ("final", f2, q), final[(f1, q)], final[(f2, q)]))
-        for f in sorted({f for f, _ in final}):
-            liquids = sorted(q for ff, q in final if ff == f)
-            for i, q1 in enumerate(liquids):
-                for q2 in liquids[i + 1:]:
-                    rows.append(row(label, "liquid", ("final", f, q1), ("final", f, q2), final[(f, q1)],
-                                    final[(f, q2)]))
         for (f, q), reps in sorted(final.items()):
             start = groups.get((label, "start", f, q))
             if start:
