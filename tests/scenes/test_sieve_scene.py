@@ -214,7 +214,7 @@ def test_inertial_force_reproduces_the_moving_stack_relative_motion(tmp_path, sm
         study = study_with(smoke_raw, apertures=[1e-3], random_offset=False, min_time=0.06, time_limit=0.06,
                            shaking=mode, dump_interval=100)
         sieve_run(tmp_path / mode, study, state([2e-3], [[0.0, 0.0, 0.0025]], types=[1]))
-        snaps = sorted((tmp_path / mode / "sieve/post").glob("snap.*.atoms"), key=lambda p: int(p.name.split(".")[1]))
+        snaps = sorted((tmp_path / mode / "sieve/dumps").glob("snap.*.atoms"), key=lambda p: int(p.name.split(".")[1]))
         paths[mode] = np.array([[int(p.name.split(".")[1]), *map(float, p.read_text().splitlines()[9].split()[3:6])]
                                 for p in snaps])
     a, b = paths["inertial_force"], paths["moving_mesh"]
@@ -232,3 +232,36 @@ def test_a_state_without_type_1_is_refused_before_liggghts(tmp_path, smoke_raw):
     with pytest.raises(DeckError, match="no atom of type 1"):
         scene.plan(study, state([2e-3], [[0.0, 0.0, 0.0025]], types=[2]), np.zeros(1), DeckWriter(tmp_path / "d"),
                    period=T)
+
+
+@pytest.mark.engine
+def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw, granulate_run):
+    """Long sieves run in pieces: killed after a restart file, run again, it carries on from it (the
+    moving plates' phase comes from the restart) and ends at the same step as an uninterrupted run."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from granuflow.engine.logwatch import LogWatcher
+
+    raw = {**smoke_raw, "simulation": {**smoke_raw["simulation"], "restart_interval": 2000}}
+    study = study_with(raw, min_time=0.1, time_limit=0.1, shaking="moving_mesh")
+    out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "sieve", source=granulate_run)
+    proc = subprocess.Popen([sys.executable, "-m", "granuflow.cli.__main__", "run", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if (out / "log.liggghts").exists() and LogWatcher(out / "log.liggghts").poll().last.get("Step", 0) >= 5000:
+            break
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    assert (out / "run.failed.json").exists() and not (out / "post/final.atoms").exists()
+    record = run(out)
+    assert record.resumed_from_step >= 4000 and record.resumed_from_step % 2000 == 0
+    assert record.end_reason in ("steady", "time_limit") and (record.end_reason == "steady" or record.steps == 10000)
+    levels = (out / "post/levels.txt").read_text()
+    assert levels.startswith("t ") and f"# resumed at t = {record.resumed_from_step * 1e-5:g}" in levels
+    result = sieving.analyse(out)  # mass conserved, every particle on a level
+    assert result.n_particles.sum() == read_state(out / "post/final.atoms").id.size

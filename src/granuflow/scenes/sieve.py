@@ -103,6 +103,9 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
     dt = sim["timestep"]
     chunk = max(1, round(cfg["check_interval"] / dt))
     max_steps = chunk * max(1, math.ceil(cfg["time_limit"] / (chunk * dt)))
+    # Restarts fall on level checks. LIGGGHTS's fix rigid has no restart: clumped beds start over.
+    resumable = bool(sim["restart_interval"]) and not rigid_clumps
+    restart_every = chunk * max(1, math.ceil(sim["restart_interval"] / chunk)) if resumable else 0
     total_mass = float(placed.data.mass.sum())
     context = {
         **common.simulation(study), **common.materials(study), **common.liquid_model(study.bridge_model),
@@ -113,7 +116,7 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         "meshes": meshes, "lid_z": common.fmt(lid_z), "levels": levels, "below": common.fmt(margin),
         "chunk": chunk, "max_steps": max_steps, "min_steps": round(cfg["min_time"] / dt),
         "steady_mass": common.fmt(cfg["steady_mass_fraction"] * total_mass),
-        "steady_checks": cfg["steady_checks"], "dump_every": cfg["dump_interval"],
+        "steady_checks": cfg["steady_checks"], "dump_every": cfg["dump_interval"], "restart_every": restart_every,
         "rigid_clumps": [[int(i) + c * int(data.ids.max()) for i in ids]
                          for c in range(copies) for ids in rigid_clumps],
     }
@@ -135,8 +138,8 @@ def plan(study: Study, data: GranularData, liquid: np.ndarray, deck, *, period: 
         "not_written": "no pair dumps; meshes static in inertial_force mode",
     }
     return Plan(
-        template=TEMPLATE, context=context, max_steps=max_steps, resumable=False,
-        outputs=("post/final.atoms", "post/levels.txt"),
+        template=TEMPLATE, context=context, max_steps=max_steps, resumable=resumable,
+        outputs=("post/final.atoms", "post/levels.txt"), resume_keeps=("post/levels.txt",) if resumable else (),
         frames={"final": {"atoms": "post/final.atoms", "pairs": None}},
         vmax_limit=50.0 * max(shake["v0"], math.sqrt(2 * G * (lid_z - zlo))), info=info)
 
