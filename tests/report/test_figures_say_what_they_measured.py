@@ -64,13 +64,19 @@ def test_top_axis_labels_have_room():
     assert ticks == [1.0, 2.0, 2.83, 4.0, 5.66, 8.0]
 
 
-def test_every_report_figure_names_its_point_and_frame(tmp_path, monkeypatch):
+def _two_points_two_frames(tmp_path):
+    """One Leiden curve at L = 0.12 and 0.3 (f = 0.1), in the final state and the control."""
     files = []
     for frame in ("final", "start"):
         for q in (0.12, 0.3):
             rec = {"frame": frame, "point": {"fill": 0.1, "liquid": q}, "sieve_series_mm": [0, 1, 2, 4], "run": "r"}
             files.append(write_gsd(tmp_path / f"{frame}{q}/gsd.csv", GSD(np.array([1.0, 3.0]), np.array([0.5, 1.0])),
                                    "leiden", "gamma=1", 0.5, rec))
+    return files
+
+
+def test_every_report_figure_names_its_point_and_frame(tmp_path, monkeypatch):
+    files = _two_points_two_frames(tmp_path)
     titles = []
     monkeypatch.setattr(comparison, "plot_gsd", lambda curves, path, d_f, title, *a: titles.append(title) or path)
     comparison.figures(comparison.collect(files), tmp_path / "out")
@@ -80,12 +86,7 @@ def test_every_report_figure_names_its_point_and_frame(tmp_path, monkeypatch):
 
 
 def test_effect_figures_draw_each_curves_control_dotted_in_its_colour(tmp_path, monkeypatch):
-    files = []
-    for frame in ("final", "start"):
-        for q in (0.12, 0.3):
-            rec = {"frame": frame, "point": {"fill": 0.1, "liquid": q}, "sieve_series_mm": [0, 1, 2, 4], "run": "r"}
-            files.append(write_gsd(tmp_path / f"{frame}{q}/gsd.csv", GSD(np.array([1.0, 3.0]), np.array([0.5, 1.0])),
-                                   "leiden", "gamma=1", 0.5, rec))
+    files = _two_points_two_frames(tmp_path)
     drawn = {}
     monkeypatch.setattr(comparison, "plot_gsd", lambda curves, path, d_f, title, series, lb, reps, ctrl:
                         drawn.setdefault(Path(path).name, ([lab for lab, _ in curves], ctrl)) and path)
