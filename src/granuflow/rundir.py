@@ -34,6 +34,7 @@ FORMAT = 2
 MANIFEST = "manifest.json"
 COMPLETE = "run.complete.json"
 FAILED = "run.failed.json"
+LOCK = "run.lock"  # held by the live `granuflow run` (engine.runner.RunLock)
 
 
 def sha256(path: str | Path) -> str:
@@ -166,10 +167,13 @@ class Manifest:
 
     def same_deck(self, other: "Manifest") -> bool:
         """Where the config file lay (its path) is provenance, not identity: the same keys and values
-        given as another path (absolute, from another directory) still resume the run."""
+        given as another path (absolute, from another directory) still resume the run. So are the
+        default ranks and launcher (`run --np` overrides them; a restart is read on any rank count)."""
         a, b = self.to_json(), other.to_json()
         for m in (a, b):
             m["config"].pop("path", None)
+            m["run"].pop("np", None)
+            m["run"].pop("launcher", None)
         return all(a[k] == b[k] for k in self.IDENTITY)
 
 

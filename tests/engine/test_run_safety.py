@@ -165,8 +165,9 @@ def test_more_revolutions_extend_a_completed_run_from_its_restart_files(smoke_st
     assert first.resumed_from_step == 0
     start = (deck / "post/start.atoms").read_bytes()
 
+    # engine.np is how the deck is launched, not what it is: the run extends on another rank count too
     longer = _study(smoke_study, drum__revolutions=0.2, simulation__dump_interval=4000,
-                    simulation__restart_interval=4000)
+                    simulation__restart_interval=4000, engine__np=2)
     render(longer, "granulate", point, deck, source=fill_run)  # no --force: nothing is lost
     assert not (deck / "run.complete.json").exists() and not (deck / "post/final.atoms").exists()
     assert (deck / "post/start.atoms").read_bytes() == start
@@ -184,3 +185,24 @@ def test_more_revolutions_extend_a_completed_run_from_its_restart_files(smoke_st
     with pytest.raises(DeckError, match="holds a completed 'granulate' run"):
         render(short, "granulate", point, deck, source=fill_run)
     assert (deck / "run.complete.json").exists()
+    # --force replaces the run, even where it could extend
+    even_longer = _study(smoke_study, drum__revolutions=0.3, simulation__dump_interval=4000,
+                         simulation__restart_interval=4000)
+    render(even_longer, "granulate", point, deck, source=fill_run, force=True)
+    assert not (deck / "restart").exists() and not (deck / "dumps").exists()
+
+
+def test_render_refuses_to_replace_a_deck_under_a_live_run(smoke_study, tmp_path):
+    from granuflow.engine.runner import RunLock
+    from granuflow.rundir import read_manifest
+
+    deck = render(smoke_study, "fill", Point(SMOKE_FILL), tmp_path / "fill")
+    before = read_manifest(deck).config.hash
+    other = _study(smoke_study, simulation__settle_speed=0.004)
+    with RunLock(deck):
+        render(smoke_study, "fill", Point(SMOKE_FILL), deck)  # the same deck: a no-op, allowed
+        with pytest.raises(DeckError, match="is being run"):
+            render(other, "fill", Point(SMOKE_FILL), deck)
+    assert read_manifest(deck).config.hash == before
+    render(other, "fill", Point(SMOKE_FILL), deck)  # once the run has ended
+    assert read_manifest(deck).config.hash != before

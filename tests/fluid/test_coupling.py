@@ -213,3 +213,19 @@ def test_rigid_cluster_settles_like_its_envelope_in_the_quasi_2d_slab(cluster_ru
     _, v, _, v_env, v_cyl = cluster_run
     assert 1 / 2 < v / v_env < 2
     assert v == pytest.approx(v_cyl, rel=0.15)
+
+
+def test_kernel_weights_reused_across_an_interval_change_nothing(tmp_path, monkeypatch):
+    """The weights built at an interval's end (eps, solid flux) serve the next interval's start: the
+    records are bitwise those of a run that rebuilds them every time."""
+    from granuflow.fluid.coupling import CoupledRun
+
+    for sub in ("cached", "fresh"):
+        (tmp_path / sub).mkdir()
+    _, _, _, cached = _suspension(tmp_path / "cached", 0.1, seconds=0.01)
+    monkeypatch.setattr(CoupledRun, "_weights", lambda self, st: self._kernel_weights(st["x"], st["radius"]))
+    _, _, _, fresh = _suspension(tmp_path / "fresh", 0.1, seconds=0.01)
+    assert len(cached) == len(fresh) > 10
+    for a, b in zip(cached, fresh):
+        assert np.array_equal(a.particle_momentum, b.particle_momentum)
+        assert np.array_equal(a.fluid_momentum, b.fluid_momentum) and a.drag_number == b.drag_number

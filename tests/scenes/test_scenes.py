@@ -159,3 +159,16 @@ def test_render_takes_the_replicate_as_a_number_or_as_the_folder_suffix(tmp_path
     res = CliRunner().invoke(cli, ["render", str(SMOKE), "--scene", "fill", "--fill", str(SMOKE_FILL),
                                    "--replicate", "r2", "--out", str(tmp_path / "bad")])
     assert res.exit_code != 0 and "'r2': expected a replicate number" in res.output
+
+
+def test_a_source_whose_completion_is_of_another_deck_is_refused(smoke_study, fill_run, tmp_path):
+    """A run re-rendered (another config) after it completed: its run.complete.json describes the old
+    deck's state, so nothing may start from it until it has run again."""
+    import shutil
+
+    src = tmp_path / "fill"
+    shutil.copytree(fill_run, src)
+    record = json.loads((src / "run.complete.json").read_text())
+    (src / "run.complete.json").write_text(json.dumps({**record, "config_hash": "0123456789abcdef"}))
+    with pytest.raises(DeckError, match="re-rendered since"):
+        render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "gran", source=src)

@@ -80,6 +80,10 @@ def test_rigid_clump_larger_than_the_aperture_is_retained(tmp_path, smoke_raw):
     copies = r.n_particles.sum() // 8
     assert r.n_particles[level(r, 2.0)] == 7 * copies  # the clumps, each made of spheres that would pass
     assert r.n_particles[level(r, 0.0)] == copies  # the loose sphere passed
+    # fix rigid has no restart in LIGGGHTS: a clumped bed starts over rather than resume wrongly
+    from granuflow.rundir import read_manifest
+
+    assert not read_manifest(tmp_path / "sieve").run.resumable and not (tmp_path / "sieve/in.resume.liggghts").exists()
 
 
 @pytest.mark.parametrize("mode", ["inertial_force", "moving_mesh"])
@@ -248,6 +252,10 @@ def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw,
     raw = {**smoke_raw, "simulation": {**smoke_raw["simulation"], "restart_interval": 2000}}
     study = study_with(raw, min_time=0.1, time_limit=0.1, shaking="moving_mesh")
     out = render(study, "sieve", Point(0.1, 0.12), tmp_path / "sieve", source=granulate_run)
+    resume = (out / "in.resume.liggghts").read_text()
+    assert "read_restart" in resume and "restart         2000 restart/sieve.*.restart" in resume
+    for fresh_only in ("read_data", "reset_timestep", "velocity  "):  # state, step and phase come from the restart
+        assert fresh_only not in resume
     proc = subprocess.Popen([sys.executable, "-m", "granuflow.cli.__main__", "run", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120

@@ -12,7 +12,7 @@ The workflow (workflow/rules/common.smk) gives these to snakemake-executor-plugi
 The rate model is `granuflow bench scaling` fitted on the study's beds (docs/bench/scaling.md).
 
 minutes rounded up, at least MIN_MINUTES, times the attempt: a retry after a TIMEOUT asks for more
-time, and the fill and granulate scenes resume from their restart files.
+time, and the fill, granulate, sieve and settle scenes resume from their restart files.
 """
 
 from __future__ import annotations
@@ -54,6 +54,9 @@ MIN_MINUTES = 10
 JOB_BASE_MB = 1000
 RANK_BASE_MB = 200
 MB_PER_PARTICLE = 0.004
+#: Scenes whose job holds more than LIGGGHTS (settle: the Python fluid driver and LIGGGHTS as a
+#: library in one process, unmeasured): at least the analysis jobs' default.
+MIN_MB = {"settle": 2000}
 
 ENGINE_SCENES = tuple(SCENE_COST)
 
@@ -121,7 +124,7 @@ def runtime_minutes(w: Work, np: int, attempt: int = 1) -> int:
 
 def mem_mb(w: Work, np: int) -> int:
     """Memory of the whole job in MB, rounded up to 100 MB."""
-    mb = JOB_BASE_MB + np * RANK_BASE_MB + w.particles * MB_PER_PARTICLE
+    mb = max(JOB_BASE_MB + np * RANK_BASE_MB + w.particles * MB_PER_PARTICLE, MIN_MB.get(w.scene, 0))
     return int(math.ceil(mb / 100.0) * 100)
 
 

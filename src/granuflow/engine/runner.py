@@ -29,6 +29,7 @@ from granuflow.errors import DeckError, EngineError
 from granuflow.rundir import (
     COMPLETE,
     FAILED,
+    LOCK,
     Completion,
     Manifest,
     now,
@@ -41,7 +42,6 @@ from granuflow.rundir import (
 log = logging.getLogger(__name__)
 LOG = "log.liggghts"
 SCREEN = "screen.txt"
-LOCK = "run.lock"
 _RESTART = re.compile(r"\.(\d+)\.restart$")
 
 
@@ -191,8 +191,11 @@ def _run_locked(run_dir: Path, manifest: Manifest, np: int, launcher: str, force
         log.warning("%s: restart files found but %s missing; starting over", run_dir, ", ".join(keeps))
         resume = None
     while True:
-        if not resume:
+        if not resume:  # an earlier attempt's restarts and frames are not this run's
             shutil.rmtree(run_dir / "restart", ignore_errors=True)
+            shutil.rmtree(run_dir / "dumps", ignore_errors=True)
+        else:
+            _drop_frames_after(run_dir, resume[1])
         _clear_outputs(run_dir, keeps if resume else [])
         for sub in ("post", "restart", "dumps"):
             (run_dir / sub).mkdir(exist_ok=True)
@@ -205,6 +208,18 @@ def _run_locked(run_dir: Path, manifest: Manifest, np: int, launcher: str, force
             resume = latest_restart(run_dir, resume[1] - 1)
             log.warning("%s: LIGGGHTS could not read %s (%s); set aside as %s.unreadable, %s", run_dir, path.name,
                         bad.line, path.name, f"resuming from {resume[0].name}" if resume else "starting over")
+
+
+_FRAME = re.compile(r"\.(\d+)\.[A-Za-z]+$")
+
+
+def _drop_frames_after(run_dir: Path, step: int) -> None:
+    """Frames (dumps/<name>.<step>.<ext>) the interrupted attempt wrote after the restart being resumed
+    from: the resumed run writes its own (or, ending earlier, none)."""
+    for p in (run_dir / "dumps").glob("*.*.*"):
+        m = _FRAME.search(p.name)
+        if m and int(m.group(1)) > step:
+            p.unlink()
 
 
 class _UnreadableRestart(Exception):

@@ -121,7 +121,7 @@ class CoupledRun:
         self.state: dict[str, np.ndarray] = {}
         self._setup_done = False
         self._started = False
-        self._kernel: tuple = (None, {})  # (positions, weights on grids u, v, c): reused while they hold
+        self._kernel: tuple = (None, None, {})  # (positions, radii, weights on grids u, v, c) of one state
 
     # ----------------------------------------------------------------- setup
     def setup(self) -> None:
@@ -165,17 +165,20 @@ class CoupledRun:
     def _weights(self, st) -> dict:
         """Kernel weights of the particles at ``st``'s positions on the u, v and cell-centre grids,
         built once per state: the end of one interval (eps, solid flux) is the start of the next."""
-        x, cached = self._kernel
-        if x is not st["x"]:
-            half = self.half_width(st["radius"])
-            cached = {g: self.grid.weights(st["x"], g, half) for g in ("u", "v", "c")}
-            self._kernel = (st["x"], cached)
+        x, radius, cached = self._kernel
+        if x is not st["x"] or radius is not st["radius"]:
+            cached = self._kernel_weights(st["x"], st["radius"])
+            self._kernel = (st["x"], st["radius"], cached)
         return cached
+
+    def _kernel_weights(self, x, radius) -> dict:
+        half = self.half_width(radius)
+        return {g: self.grid.weights(x, g, half) for g in ("u", "v", "c")}
 
     def fluid_at(self, x, radius, st=None):
         """(u_f per particle (n, 3), eps per particle, kernel weights per component); ``st``: the state
         these positions are from (its weights are reused)."""
-        w = self._weights(st if st is not None else {"x": x, "radius": radius})
+        w = self._weights(st) if st is not None else self._kernel_weights(x, radius)
         weights = {c: w["c" if c == "w" else c] for c in COMPONENTS}
         if self.params.frozen:
             return np.zeros((len(x), 3)), np.ones(len(x)), weights

@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 
 from granuflow.errors import DeckError
-from granuflow.rundir import COMPLETE, Manifest, read_manifest
+from granuflow.rundir import COMPLETE, Manifest, read_completion, read_manifest
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,11 @@ class Scene:
                             f"'{self.starts_from}' run")
         if not (Path(directory) / COMPLETE).exists():
             raise DeckError(f"--from {directory} has not completed (no {COMPLETE}); run it first with "
+                            f"`granuflow run {directory}`")
+        done = read_completion(directory)
+        if done.config_hash != manifest.config.hash:
+            raise DeckError(f"--from {directory}: its {COMPLETE} is of a run with config {done.config_hash}, its deck "
+                            f"is now {manifest.config.hash} (re-rendered since); run it again with "
                             f"`granuflow run {directory}`")
         return Source(Path(directory), manifest)
 

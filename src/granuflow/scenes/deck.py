@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import os
 import shutil
@@ -15,7 +16,7 @@ import meshio
 
 from granuflow.errors import DeckError
 from granuflow.geometry.drum import write_stl
-from granuflow.rundir import COMPLETE, FAILED, MANIFEST, Manifest, read_manifest, sha256, write_manifest
+from granuflow.rundir import COMPLETE, FAILED, LOCK, MANIFEST, Manifest, read_manifest, sha256, write_manifest
 
 
 @dataclass
@@ -75,6 +76,7 @@ class DeckWriter:
         if old is not None and old.same_deck(manifest):
             self.discard()
             return self.out
+        _refuse_if_running(self.out, self.discard)
         if extend and old is not None:
             self._replace_deck(old)
             return self.out
@@ -108,6 +110,22 @@ class DeckWriter:
             target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(self.staging / rel, target)
         self.discard()
+
+
+def _refuse_if_running(out: Path, cleanup) -> None:
+    """DeckError when a granuflow run holds `out`'s run.lock (its engine would write into the new deck)."""
+    lock = out / LOCK
+    if not lock.exists():
+        return
+    with open(lock) as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            cleanup()
+            holder = fh.read().strip() or "?"
+            raise DeckError(f"{out} is being run (PID {holder}, run.lock); wait for the run to end or stop it, "
+                            "then render again") from None
+        fcntl.flock(fh, fcntl.LOCK_UN)
 
 
 def _existing(out: Path) -> Manifest | None:

@@ -48,7 +48,7 @@ def render(study: Study, scene: str, point: Point, out: Path, source: Path | Non
     if src is not None and src.manifest.point.replicate != point.replicate:
         raise DeckError(f"--from {src.dir} is replicate {src.manifest.point.replicate}, not {point.replicate}; "
                         f"pass --replicate {src.manifest.point.replicate} or the run of replicate {point.replicate}")
-    extends = _extended_run(study, spec, point, Path(out), src)
+    extends = None if force else _extended_run(study, spec, point, Path(out), src)
     deck = DeckWriter(Path(out))
     try:
         plan = spec.prepare(study.restrict(spec.reads), point, src, deck)
@@ -83,6 +83,9 @@ def _extended_run(study: Study, spec: Scene, point: Point, out: Path, src) -> ob
     except (DeckError, OSError):
         return None
     if old.scene != spec.name or old.backend != spec.backend or not old.run.resumable:
+        return None
+    if not any((out / "restart").glob("*.restart")):
+        log.info("%s: no restart file to extend the run from; it starts over", out)
         return None
     before, now_ = _value(old.config.values, spec.length_key), _value(study.cfg, spec.length_key)
     if before is None or now_ is None or not now_ > before:

@@ -27,7 +27,7 @@ rerun-incomplete: true
 rerun-triggers: [mtime, params, input]
 latency-wait: 60
 # A job killed at its walltime (TIMEOUT) or by a node failure runs again, with attempt x the walltime;
-# fill and granulate resume from their last restart file. Each attempt keeps its own rule log
+# fill, granulate, sieve and settle resume from their last restart file. Each attempt keeps its own rule log
 # (logs/<name>/<stage>/<point>.log, then .attempt2.log, .attempt3.log).
 retries: 2
 slurm-status-command: ?status_command()
