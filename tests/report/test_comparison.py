@@ -152,3 +152,35 @@ def test_summary_reads_the_study_s_landmarks_off_each_curve(tmp_path):
     t = read_csv(comparison.report([f], tmp_path / "out")[0])
     assert t["pan"][0] == pytest.approx(0.1) and t["below_4df"][0] == pytest.approx(0.25)
     assert t["4df_to_top_sieve"][0] == pytest.approx(0.05) and t["above_top_sieve"][0] == pytest.approx(0.7)
+
+
+def test_summary_says_whether_the_drum_turned_the_bed(tmp_path, smoke_study):
+    """A granulate run whose completion warns that the bed did not follow the drum (it rocked on the
+    slipping wall) marks every GSD of it, and of a sieve run started from it; unknown runs stay blank."""
+    import json
+
+    from conftest import fake_run
+
+    from granuflow.engine.runner import BED_NOT_FOLLOWING
+    from granuflow.rundir import Point
+
+    runs = {}
+    for name, warn in (("slipped", True), ("turned", False)):
+        (tmp_path / name).mkdir()
+        run = fake_run(tmp_path / name, "granulate", smoke_study, Point(0.1, 0.12), {})
+        if warn:
+            done = json.loads((run / "run.complete.json").read_text())
+            done["warnings"] = [f"GRANUFLOW WARNING: {BED_NOT_FOLLOWING}: its mean angular velocity is 0.004"]
+            (run / "run.complete.json").write_text(json.dumps(done))
+        runs[name] = run
+    assert comparison.bed_follows_drum(str(runs["slipped"])) == "no"
+    assert comparison.bed_follows_drum(str(runs["turned"])) == "yes"
+    assert comparison.bed_follows_drum(str(tmp_path / "nowhere")) == "" and comparison.bed_follows_drum(None) == ""
+    files = []
+    for name, q in (("slipped", 0.12), ("turned", 0.3)):
+        record = {"frame": "final", "point": {"fill": 0.04, "liquid": q}, "sieve_series_mm": SERIES,
+                  "run": str(runs[name])}
+        files.append(write_gsd(tmp_path / f"g{q}/gsd.csv", GSD(np.array([0.5, 3.0]), np.array([0.2, 1.0])),
+                               "leiden", "gamma=1", 0.5, record))
+    t = read_csv(comparison.report(files, tmp_path / "out")[0])
+    assert list(t["bed_follows_drum"][np.argsort(t["liquid"])]) == ["no", "yes"]

@@ -20,5 +20,12 @@ def report(results: tuple[Path, ...], out: Path) -> None:
     sweep point (all methods), per method (effect of f and of L) and granulated vs control."""
     from granuflow.report.comparison import report as make_report
 
+    from granuflow.io.tables import read_csv
+
     table, figs = make_report(results, out)
     click.echo(f"{table}, {Path(out) / 'best_fit.csv'} and {len(figs)} figures in {out}")
+    slipped = read_csv(table)["bed_follows_drum"] == "no"
+    if slipped.any():
+        click.echo(f"warning: {int(slipped.sum())} of {slipped.size} GSDs come from granulate runs whose bed did not "
+                   "follow the drum (it rocked on a slipping wall: run.complete.json warnings); summary.csv column "
+                   "bed_follows_drum", err=True)

@@ -317,6 +317,8 @@ def _conclude(run_dir: Path, manifest: Manifest, watcher: LogWatcher, proc, *, n
 #: A bed whose mean angular velocity stays below this fraction of the drum's does not follow the
 #: wall (it rests as a lump while the wall slips under it): no granulation happens. Measured: see README.
 MIN_BED_ROTATION = 0.1
+#: The warning's words, which the report looks for in a run's completion record.
+BED_NOT_FOLLOWING = "the bed does not follow the drum"
 
 
 def _bed_warnings(run_dir: Path, state: LogState, plan) -> list[str]:
@@ -328,7 +330,7 @@ def _bed_warnings(run_dir: Path, state: LogState, plan) -> list[str]:
     tail = turns[len(turns) // 4:]  # after spin-up
     ratio = float(np.mean(tail) / omega) if len(tail) else float("nan")
     if ratio < MIN_BED_ROTATION:
-        text = (f"GRANUFLOW WARNING: the bed does not follow the drum: its mean angular velocity is {ratio:.3f} of "
+        text = (f"GRANUFLOW WARNING: {BED_NOT_FOLLOWING}: its mean angular velocity is {ratio:.3f} of "
                 f"the drum's (below {MIN_BED_ROTATION}); the wall slips under a resting bed and nothing granulates")
         log.warning("%s: %s", run_dir, text)
         return [text]

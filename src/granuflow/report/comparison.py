@@ -22,6 +22,7 @@ from granuflow.analysis.gsd import GSD, distances, read_gsd_csv, shift_log
 from granuflow.errors import GranuflowError
 from granuflow.io.tables import write_csv
 from granuflow.report.figures import plot_gsd
+from granuflow.rundir import read_completion, read_manifest
 
 RECORD_KEYS = ("method", "param", "frame", "point", "fine_diameter_mm", "sieve_series_mm")
 
@@ -39,6 +40,7 @@ class Curve:
     spanning: float = float("nan")  # mass fraction in granules that wrap the periodic slab (lower-bound sizes)
     path: str = ""
     replicate: int = 0  # sweep.replicates: another insertion of the same point (the run-to-run scatter)
+    bed_follows_drum: str = ""  # "yes" / "no" for the granulate run behind the GSD, "" where unknown
 
     @property
     def value(self) -> str:
@@ -102,7 +104,27 @@ def read_curve(gsd_csv: str | Path) -> Curve:
     return Curve(rec["method"], rec["param"], rec["frame"], fill, liquid, gsd,
                  number(rec["fine_diameter_mm"], "fine_diameter_mm"), series,
                  float("nan") if spanning is None else number(spanning, "spanning_mass_fraction"), str(gsd_csv),
-                 replicate)
+                 replicate, bed_follows_drum(rec.get("run")))
+
+
+def bed_follows_drum(run) -> str:
+    """Whether the drum turned the bed in the granulate run behind a GSD (a sieve or settle run is
+    followed to its source): "no" when that run's completion warns that the bed did not follow the
+    wall (it rocked on a slipping wall), "yes" when it does not, "" when the run is not at hand."""
+    from granuflow.engine.runner import BED_NOT_FOLLOWING
+
+    path = Path(run) if run else None
+    for _ in range(3):
+        try:
+            manifest, done = read_manifest(path), read_completion(path)
+        except (TypeError, GranuflowError, OSError):
+            return ""
+        if manifest.scene == "granulate":
+            return "no" if any(BED_NOT_FOLLOWING in w for w in done.warnings) else "yes"
+        if not manifest.source:
+            return ""
+        path = Path(manifest.source["dir"])
+    return ""
 
 
 def collect(inputs) -> list[Curve]:
@@ -137,11 +159,11 @@ def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
             d = {"ks": np.nan, "w1_log": np.nan}
         q = c.gsd.quantiles()
         rows.append((c.kind, c.value, c.frame, c.fill, c.liquid, c.replicate, q["d10_mm"], q["d50_mm"], q["d90_mm"],
-                     c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning, *landmarks(c)))
+                     c.gsd.censored_above_mm, d["ks"], d["w1_log"], c.spanning, *landmarks(c), c.bed_follows_drum))
     # d.._mm = inf: the quantile lies above the top sieve (censored_above_mm), a size no sieve measured
     names = ["method", "param", "frame", "fill", "liquid", "replicate", "d10_mm", "d50_mm", "d90_mm", "censored_above_mm",
              "ks_vs_sieve", "w1_log_vs_sieve", "spanning_mass_fraction", "pan", "below_4df", "4df_to_top_sieve",
-             "above_top_sieve"]
+             "above_top_sieve", "bed_follows_drum"]
     cols = list(zip(*rows))
     return {n: np.array(v) for n, v in zip(names, cols)}
 
