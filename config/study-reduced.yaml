@@ -1,7 +1,9 @@
 # The study at reduced scale (issue 14): the study's bed and parameters (config.yaml), cut to what
 # 2 cores can run over a few sittings. Every cut and what it costs:
-#   drum.revolutions 1 (study: 10): the GSD after one revolution against the convergence run's
-#     10 (config/study-convergence.yaml, docs/study/convergence.md, in units of the replicate scatter);
+#   drum.revolutions 1 (study: 10): measured against the convergence run's 10 (config/study-convergence.yaml,
+#     docs/study/convergence.md): W1 vs 10 rev 0.30 component / 0.18 Leiden gamma 1 / 0.10 CPM, 3-15x the
+#     replicate scatter: it changes the answer. Leiden and CPM come within scatter from ~3 rev, component
+#     from 5-8. Raising it later extends every run from its restart files (nothing is re-run).
 #   engine.np 1: one rank per run, two runs share the machine (the decomposition is not a cut:
 #     docs/bench/scaling.md);
 #   sweep.replicates 2: every point twice, from two insertions: the scatter every shift is set against.
