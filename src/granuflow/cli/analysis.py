@@ -287,3 +287,22 @@ def read_point(run_dir: Path) -> str:
     p = read_manifest(run_dir).point
     return (f"f = {p.fill:g}" + (f", L = {p.liquid:g}" if p.liquid is not None else "")
             + (f", replicate {p.replicate}" if p.replicate else ""))
+
+
+@cli.command("bed-motion")
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="CSV of the table (default: print it only).")
+def bed_motion_cmd(run_dir: Path, out: Path | None) -> None:
+    """Does the drum turn the bed? Per frame of a granulate run: the angular velocity of the wall layer
+    and of the inner bed (in units of the drum's) and the bed's centre-of-mass angle."""
+    from granuflow.analysis.bed_motion import COLUMNS, bed_motion, verdict
+    from granuflow.io.tables import write_csv
+
+    table = bed_motion(run_dir)
+    for row in zip(*(table[c] for c in COLUMNS)):
+        click.echo("{} step {} t {:.3f} s: wall {:+.2f} inner {:+.2f} sd {:.2f} angle {:.1f} deg".format(*row))
+    click.echo(verdict(table))
+    if out:
+        write_csv(out, table)
+        click.echo(f"wrote {out}")

@@ -1,0 +1,61 @@
+"""How the bed moves in the drum, frame by frame: does the wall carry it round, or does it slip?
+
+Per frame of a granulate run, the angular velocity about the drum axis (in units of the drum's)
+of the particles at the wall (centres within ``WALL_BAND`` of it) and of those inside the bed
+(deeper than ``INNER_DEPTH``), and the bed's centre-of-mass angle from the bottom. A bed that rolls
+or cascades has its wall layer near 1 and an inner layer far from it (it is sheared); a lump on a
+slipping wall has both equal and far below 1, swinging as it is lifted and slides back (surging).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from granuflow.analysis.over_time import run_frames
+from granuflow.errors import DeckError
+from granuflow.io.dump import read_state
+from granuflow.rundir import read_manifest
+
+WALL_BAND = 1.5e-3  # m: centres this close to the wall (3 fines) form the wall layer
+INNER_DEPTH = 6.0e-3  # m: centres deeper than this (3 seeds) are inside the bed
+COLUMNS = ("frame", "step", "time_s", "wall_omega", "inner_omega", "omega_sd", "com_angle_deg")
+
+
+def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
+    """The table above for every frame of a granulate run (angular velocities over the drum's)."""
+    run_dir = Path(run_dir)
+    manifest = read_manifest(run_dir)
+    if manifest.scene != "granulate":
+        raise DeckError(f"{run_dir} is a '{manifest.scene}' run; bed motion is a granulate run's")
+    omega = float(manifest.info["omega_rad_s"])
+    radius = float(manifest.config.values["drum"]["diameter"]) / 2
+    rows = []
+    for name, step, path in run_frames(run_dir):
+        s = read_state(path)
+        x, v = s.x, s.v
+        r2 = x[:, 0] ** 2 + x[:, 1] ** 2
+        w = (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]) / r2 / omega
+        r = np.sqrt(r2)
+        wall, inner = r > radius - WALL_BAND, r < radius - INNER_DEPTH
+        angle = np.degrees(np.arctan2(np.average(x[:, 0], weights=s.mass), -np.average(x[:, 1], weights=s.mass)))
+        rows.append((name, step, step * manifest.run.timestep,
+                     float(w[wall].mean()) if wall.any() else np.nan,
+                     float(w[inner].mean()) if inner.any() else np.nan, float(w.std()), float(angle)))
+    cols = list(zip(*rows))
+    return {c: np.array(v) for c, v in zip(COLUMNS, cols)}
+
+
+def verdict(table: dict[str, np.ndarray]) -> str:
+    """One line: the wall layer's and the inner bed's mean angular velocity over the later two thirds of
+    the frames after the start (the drum at rest there)."""
+    turned = np.flatnonzero(table["frame"] != "start")
+    late = turned[len(turned) // 3:]
+    if not len(late):
+        return "no frame after the start: the drum has not turned yet"
+    wall, inner = np.nanmean(table["wall_omega"][late]), table["inner_omega"][late]
+    inner_text = f"{np.nanmean(inner):+.2f}" if np.isfinite(inner).any() else "n/a (a bed thinner than 6 mm)"
+    return (f"later frames: wall layer {wall:+.2f}, inner bed {inner_text} of the drum's angular velocity, centre "
+            f"of mass {np.mean(table['com_angle_deg'][late]):.1f} deg from the bottom: "
+            + ("the wall carries the bed" if wall > 0.5 else "the wall slips under the bed (it does not turn with the drum)"))

@@ -1,0 +1,30 @@
+"""Bed motion on the real smoke granulation: the wall layer and the inner bed, per frame."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from granuflow.analysis.bed_motion import bed_motion, verdict
+from granuflow.errors import DeckError
+
+
+@pytest.mark.engine
+def test_the_smoke_drum_lifts_its_bed_and_a_fill_run_is_refused(granulate_run, fill_run):
+    t = bed_motion(granulate_run)
+    assert list(t["frame"][[0, -1]]) == ["start", "final"] and np.all(np.diff(t["step"]) >= 0)
+    # 0.1 revolution from rest: the wall has carried the bed up with it (no slip yet)
+    assert t["wall_omega"][-1] > 0.5 and t["com_angle_deg"][-1] > t["com_angle_deg"][0]
+    assert abs(t["wall_omega"][0]) < 0.05  # the start state is at rest
+    assert "the wall carries the bed" in verdict(t)
+    with pytest.raises(DeckError, match="is a 'fill' run"):
+        bed_motion(fill_run)
+
+
+def test_a_lump_on_a_slipping_wall_is_called_so():
+    # the f = 4 % study bed's pattern: wall layer and inner bed together, far below the drum
+    t = {"frame": np.array(["start", "a", "b", "c", "final"]), "step": np.arange(5),
+         "wall_omega": np.array([0.0, 0.5, -0.4, 0.1, 0.0]), "inner_omega": np.array([0.0, 0.5, -0.4, 0.1, 0.0]),
+         "com_angle_deg": np.array([0.0, 25.0, 30.0, 22.0, 24.0])}
+    assert verdict(t).endswith("the wall slips under the bed (it does not turn with the drum)")
+    assert "inner bed -0.10" in verdict(t)
