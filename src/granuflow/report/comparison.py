@@ -282,7 +282,7 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
     def plot(sel, labels, name, title, point=None, with_controls=True):
         label_of = dict(zip(map(id, sel), labels))
         ctrl = [(label_of[id(c)], start_of(c)) for c in sel if with_controls and not c.replicate and start_of(c)]
-        title += "; dotted: the unrotated control" if ctrl else ""
+        title += "\n(dotted: the wetted, unrotated control)" if ctrl else ""
         made.append(plot_gsd([*zip(labels, (c.gsd for c in sel)), *((lab, s.gsd) for lab, s in ctrl)], out / name,
                              d_f, title, series.get(point, ticks), [c.spanning for c in sel] + [s.spanning for _, s in ctrl],
                              [c.replicate for c in sel] + [0] * len(ctrl), [False] * len(sel) + [True] * len(ctrl)))
