@@ -10,6 +10,10 @@ from granuflow.analysis.gsd import GSD
 from granuflow.state import ParticleState
 
 
+#: More curves than this and the legend goes beside the axes (the figure widens).
+LEGEND_INSIDE_MAX = 6
+
+
 def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "",
              sieve_series_mm=None, lower_bound=None, replicates=None, controls=None) -> Path:
     """Cumulative mass fraction vs scaled size s/d_f, one line with markers per curve, as in the
@@ -23,7 +27,7 @@ def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(4.8, 3.6), dpi=150)
+    fig, ax = plt.subplots(figsize=(8.4 if len(curves) > LEGEND_INSIDE_MAX else 4.8, 3.6), dpi=150)
     draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound, replicates, controls)
     if title:
         ax.set_title(title, fontsize=9, pad=18 if sieve_series_mm else 6)
@@ -86,7 +90,10 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         top.set_xticklabels([f"{s:g}" for s in ticks])
         top.set_xlabel("sieve aperture [mm]", fontsize=8)
         top.tick_params(labelsize=7)
-    ax.legend(fontsize=6.5, framealpha=0.85, loc="best")
+    if len(curves) > LEGEND_INSIDE_MAX:  # a long legend would hide the curves: beside the axes
+        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    else:
+        ax.legend(fontsize=6.5, framealpha=0.85, loc="best")
 
 
 def _spread(ticks, span: float, min_gap: float = 0.06) -> list[float]:
