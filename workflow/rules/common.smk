@@ -72,7 +72,7 @@ def engine_resources(scene):
     at this fill level; a retry (--retries, after a TIMEOUT) asks for attempt x the walltime."""
     from granuflow.engine import resources as gf_resources
 
-    np_ = 1 if scene in gf_resources.ONE_RANK else NP
+    np_ = gf_resources.ranks(scene, NP)
 
     def estimate(key):
         return lambda wildcards, attempt: gf_resources.job(STUDY, scene, float(wildcards.fill), np_, attempt)[key]

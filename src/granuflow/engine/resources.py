@@ -45,6 +45,11 @@ MIN_PARTICLES_PER_RANK = 2000
 SCENE_COST = {"fill": 1.0, "granulate": 1.0, "sieve": 2.0, "settle": 1.5}
 #: Scenes that run on one rank whatever engine.np says (the settle scene's coupled driver).
 ONE_RANK = ("settle",)
+
+
+def ranks(scene: str, np: int) -> int:
+    """The ranks ``scene`` runs on when the config asks for ``np``."""
+    return 1 if scene in ONE_RANK else np
 SAFETY = 1.5
 SETUP_MINUTES = 5  # job start, snakemake in the job, render, final dumps
 MIN_MINUTES = 10
@@ -146,7 +151,7 @@ def slurm_tasks(np: int) -> dict:
 
 def job(study: Study, scene: str, fill: float, np: int, attempt: int = 1) -> dict:
     """Every resource of one engine job: the task layout, runtime (min), mem_mb and mem_mb_per_cpu."""
-    np = 1 if scene in ONE_RANK else np
+    np = ranks(scene, np)
     w = work(study, scene, fill)
     mem = mem_mb(w, np)
     return {**slurm_tasks(np), "runtime": runtime_minutes(w, np, attempt), "mem_mb": mem,
@@ -159,11 +164,11 @@ def study_table(study: Study, np: int) -> list[dict]:
     liquids = study["sweep"]["liquid_contents"]
     for fill in study["sweep"]["fill_levels"]:
         for scene in ENGINE_SCENES:
-            ranks = 1 if scene in ONE_RANK else np
+            n = ranks(scene, np)
             w = work(study, scene, fill)
-            hours = engine_seconds(w, ranks) / 3600
+            hours = engine_seconds(w, n) / 3600
             count = (1 if scene == "fill" else len(liquids)) * study["sweep"]["replicates"]
             rows.append({"scene": scene, "fill": fill, "jobs": count, "particles": w.particles, "steps": w.steps,
-                         "hours": hours, "runtime_min": runtime_minutes(w, ranks), "mem_mb": mem_mb(w, ranks),
-                         "core_hours": hours * ranks * count, "np": ranks})
+                         "hours": hours, "runtime_min": runtime_minutes(w, n), "mem_mb": mem_mb(w, n),
+                         "core_hours": hours * n * count, "np": n})
     return rows

@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 import dataclasses
-import fcntl
 import json
 import os
 import shutil
@@ -113,19 +112,18 @@ class DeckWriter:
 
 
 def _refuse_if_running(out: Path, cleanup) -> None:
-    """DeckError when a granuflow run holds `out`'s run.lock (its engine would write into the new deck)."""
-    lock = out / LOCK
-    if not lock.exists():
+    """DeckError (the runner's own, naming the PID) when a granuflow run holds `out`'s run.lock: its
+    engine would write into the new deck."""
+    from granuflow.engine.runner import RunLock
+
+    if not (out / LOCK).exists():
         return
-    with open(lock) as fh:
-        try:
-            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            cleanup()
-            holder = fh.read().strip() or "?"
-            raise DeckError(f"{out} is being run (PID {holder}, run.lock); wait for the run to end or stop it, "
-                            "then render again") from None
-        fcntl.flock(fh, fcntl.LOCK_UN)
+    try:
+        with RunLock(out):
+            pass
+    except DeckError:
+        cleanup()
+        raise
 
 
 def _existing(out: Path) -> Manifest | None:
