@@ -17,6 +17,9 @@ def test_the_smoke_drum_lifts_its_bed_and_a_fill_run_is_refused(granulate_run, f
     assert t["wall_omega"][-1] > 0.5 and t["com_angle_deg"][-1] > t["com_angle_deg"][0]
     assert abs(t["wall_omega"][0]) < 0.05  # the start state is at rest
     assert "the wall carries the bed" in verdict(t)
+    # the spheres touching the wall: some, and at rest the whole wall speed is slip
+    assert t["wall_contacts"].min() > 0 and t["contact_slip"][0] == pytest.approx(1.0, abs=0.02)
+    assert np.all(np.abs(t["contact_spin"][1:] + t["contact_slip"][1:]) <= 1.2)
     with pytest.raises(DeckError, match="is a 'fill' run"):
         bed_motion(fill_run)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import meshio
+import pytest
 import numpy as np
 
 from granuflow.geometry import drum
@@ -31,3 +32,19 @@ def test_wall_normals_point_inward_and_span_slice(tmp_path):
     assert path.read_text().startswith("solid")  # ASCII, which LIGGGHTS reads
     back = meshio.read(path)
     assert np.allclose(drum.triangle_normals(back), normals)
+
+
+def test_wall_distance_is_zero_on_every_facet_and_follows_a_turned_mesh():
+    radius, tol = 0.05, 5e-5
+    n = drum.facet_count(radius, tol)
+    w = 2 * math.pi / n
+    vertex = np.arange(n) * w
+    mid = vertex + w / 2
+    apothem = radius * math.cos(w / 2)
+    on_facets = np.concatenate([radius * np.exp(1j * vertex), apothem * np.exp(1j * mid)])
+    assert np.allclose(drum.wall_distance(on_facets.real, on_facets.imag, radius, tol), 0, atol=1e-12)
+    # the circle would put a facet's middle a whole sagitta (~tol) away from the wall
+    assert drum.wall_distance(np.array([radius * math.cos(w / 2)]), np.array([radius * math.sin(w / 2)]),
+                              radius, tol)[0] == pytest.approx(radius * math.cos(w / 2) - radius, abs=1e-12)
+    turned = drum.wall_distance(np.array([apothem]), np.array([0.0]), radius, tol, turned=-w / 2)
+    assert turned[0] == pytest.approx(0.0, abs=1e-12)

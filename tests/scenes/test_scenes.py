@@ -172,3 +172,23 @@ def test_a_source_whose_completion_is_of_another_deck_is_refused(smoke_study, fi
     (src / "run.complete.json").write_text(json.dumps({**record, "config_hash": "0123456789abcdef"}))
     with pytest.raises(DeckError, match="re-rendered since"):
         render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "gran", source=src)
+
+
+def test_the_drum_wall_takes_its_own_rolling_friction_and_reuses_the_fill(fill_run, granulate_run, smoke_raw, tmp_path):
+    from granuflow import config
+    from granuflow.analysis.bed_motion import bed_motion
+    from granuflow.engine.runner import run
+
+    smoke_raw["drum"]["wall_rolling_friction"] = 0.5
+    study = config.Study(config.validate(smoke_raw))
+    deck = tmp_path / "g"
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)  # same fill accepted
+    rolling = next(line for line in (deck / "in.liggghts").read_text().splitlines() if "RollingFriction" in line)
+    r = smoke_raw["material"]["rolling_friction"]
+    # pairs (1..3, 1..3) row by row: every pair with type 3 (the wall) takes the wall's value
+    assert rolling.split()[-9:] == [repr(float(v)) for v in (r, r, 0.5, r, r, 0.5, 0.5, 0.5, 0.5)]
+    run(deck)
+    # a sphere that cannot spin on the wall spins less than the default one
+    spin_wall = bed_motion(deck)["contact_spin"][-1]
+    spin_default = bed_motion(granulate_run)["contact_spin"][-1]
+    assert spin_wall < 0.5 * spin_default, (spin_wall, spin_default)  # measured 0.05 vs 0.23

@@ -46,6 +46,23 @@ properties:
         enum: [surface_velocity, moving_mesh]
         default: surface_velocity
         unit: "-"
+      wall_friction:
+        description: >
+          Sliding friction of particle-wall contacts in the granulate scene; unset: material.friction
+          (Table 3 gives one value for every contact). A stated deviation, for testing what makes the
+          bed tumble (docs/study/bed_motion.md). The fill keeps the material's, so a variant reuses the fills.
+        type: number
+        minimum: 0
+        maximum: 2
+        unit: "-"
+      wall_rolling_friction:
+        description: >
+          Rolling friction (model cdt) of particle-wall contacts in the granulate scene; unset:
+          material.rolling_friction. A stated deviation, as drum.wall_friction.
+        type: number
+        minimum: 0
+        maximum: 1
+        unit: "-"
 
   particles:
     description: Bidisperse bed of fines and seeds.

@@ -5,6 +5,10 @@ of the particles at the wall (centres within ``WALL_BAND`` of it) and of those i
 (deeper than ``INNER_DEPTH``), and the bed's centre-of-mass angle from the bottom. A bed that rolls
 or cascades has its wall layer near 1 and an inner layer far from it (it is sheared); a lump on a
 slipping wall has both equal and far below 1, swinging as it is lifted and slides back (surging).
+
+And of the particles touching the wall (overlapping a facet): their spin and their slip at the contact,
+over the wall speed. Slip near 0 with spin near 1 - the centre velocity is a sphere rolling on the wall
+like a bearing: the wall turns it, not the bed.
 """
 
 from __future__ import annotations
@@ -15,12 +19,14 @@ import numpy as np
 
 from granuflow.analysis.over_time import run_frames
 from granuflow.errors import DeckError
+from granuflow.geometry.drum import wall_distance
 from granuflow.io.dump import read_state
 from granuflow.rundir import read_manifest
 
 WALL_BAND = 1.5e-3  # m: centres this close to the wall (3 fines) form the wall layer
 INNER_DEPTH = 6.0e-3  # m: centres deeper than this (3 seeds) are inside the bed
-COLUMNS = ("frame", "step", "time_s", "wall_omega", "inner_omega", "omega_sd", "com_angle_deg")
+COLUMNS = ("frame", "step", "time_s", "wall_omega", "inner_omega", "omega_sd", "com_angle_deg",
+           "wall_contacts", "contact_spin", "contact_slip")
 
 
 def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
@@ -30,7 +36,9 @@ def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
     if manifest.scene != "granulate":
         raise DeckError(f"{run_dir} is a '{manifest.scene}' run; bed motion is a granulate run's")
     omega = float(manifest.info["omega_rad_s"])
-    radius = float(manifest.config.values["drum"]["diameter"]) / 2
+    drum = manifest.config.values["drum"]
+    radius = float(drum["diameter"]) / 2
+    mesh_turns = drum.get("rotation") == "moving_mesh"
     rows = []
     for name, step, path in run_frames(run_dir):
         s = read_state(path)
@@ -40,9 +48,15 @@ def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
         r = np.sqrt(r2)
         wall, inner = r > radius - WALL_BAND, r < radius - INNER_DEPTH
         angle = np.degrees(np.arctan2(np.average(x[:, 0], weights=s.mass), -np.average(x[:, 1], weights=s.mass)))
+        turned = omega * step * manifest.run.timestep if mesh_turns else 0.0
+        touching = wall_distance(x[:, 0], x[:, 1], radius, drum["chord_tolerance"], turned) < s.radius
+        # tangential speeds over the wall's: the centre's, the spin's at the contact, and the slip left
+        centre, spin = w[touching] * r[touching] / radius, s.omega[touching, 2] * s.radius[touching] / (omega * radius)
         rows.append((name, step, step * manifest.run.timestep,
                      float(w[wall].mean()) if wall.any() else np.nan,
-                     float(w[inner].mean()) if inner.any() else np.nan, float(w.std()), float(angle)))
+                     float(w[inner].mean()) if inner.any() else np.nan, float(w.std()), float(angle),
+                     int(touching.sum()), float(spin.mean()) if touching.any() else np.nan,
+                     float((1.0 - centre - spin).mean()) if touching.any() else np.nan))
     cols = list(zip(*rows))
     return {c: np.array(v) for c, v in zip(COLUMNS, cols)}
 

@@ -301,7 +301,8 @@ def bed_motion_cmd(run_dir: Path, out: Path | None) -> None:
 
     table = bed_motion(run_dir)
     for row in zip(*(table[c] for c in COLUMNS)):
-        click.echo("{} step {} t {:.3f} s: wall {:+.2f} inner {:+.2f} sd {:.2f} angle {:.1f} deg".format(*row))
+        click.echo("{} step {} t {:.3f} s: wall {:+.2f} inner {:+.2f} sd {:.2f} angle {:.1f} deg; "
+                   "{} touching the wall: spin {:+.2f} slip {:+.2f}".format(*row))
     click.echo(verdict(table))
     if out:
         write_csv(out, table)

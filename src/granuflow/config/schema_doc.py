@@ -25,7 +25,7 @@ def rows(schema: dict, node: dict, prefix: str = ""):
             yield from rows(schema, sub, path + ".")
             continue
         target = sub.get("items", sub) if sub.get("type") == "array" else sub
-        default = sub.get("default", "required")
+        default = sub.get("default", "required" if key in node.get("required", ()) else "unset")
         if isinstance(default, list):
             default = "[" + ", ".join(f"{v:g}" if isinstance(v, float) else str(v) for v in default) + "]"
         elif isinstance(default, float):

@@ -28,6 +28,18 @@ def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float) -> me
     return meshio.Mesh(points, [("triangle", tris)])
 
 
+def wall_distance(x: np.ndarray, y: np.ndarray, radius: float, chord_tolerance: float,
+                  turned: float = 0.0) -> np.ndarray:
+    """Distance of points (x, y) from the faceted wall of ``drum_wall`` (inward positive), the mesh
+    turned by ``turned`` rad (a rotating mesh). Facets lie up to the tolerance inside the circle, so the
+    circle alone misplaces every contact away from a vertex."""
+    n = facet_count(radius, chord_tolerance)
+    width = 2.0 * math.pi / n
+    phi = np.mod(np.arctan2(y, x) - turned, 2.0 * math.pi)
+    mid = (np.floor(phi / width) + 0.5) * width
+    return radius * math.cos(width / 2) - np.hypot(x, y) * np.cos(phi - mid)
+
+
 def triangle_normals(mesh: meshio.Mesh) -> np.ndarray:
     p = mesh.points
     t = mesh.cells_dict["triangle"]

@@ -32,19 +32,33 @@ def engine_seed(seed: int, purpose: str) -> int:
     return n
 
 
-def materials(study: Study, ntypes: int = 3) -> dict:
-    """property/global values, one per type (particles and walls share Table 3's material)."""
+def materials(study: Study, ntypes: int = 3, wall: dict | None = None) -> dict:
+    """property/global values, one per type or type pair. Particles and walls share Table 3's material;
+    ``wall`` ({"friction": .., "rolling_friction": ..}, None values ignored) overrides the pairs with
+    the wall type."""
     m = study["material"]
     per = lambda v: " ".join([fmt(v)] * ntypes)  # noqa: E731
-    per_pair = lambda v: " ".join([fmt(v)] * (ntypes * ntypes))  # noqa: E731
+
+    def per_pair(key):
+        w = (wall or {}).get(key)
+        values = [m[key] if w is None or WALL not in (i, j) else w
+                  for i in range(1, ntypes + 1) for j in range(1, ntypes + 1)]
+        return " ".join(map(fmt, values))
+
     return {
         "ntypes": ntypes,
         "youngs": per(m["youngs_modulus"]),
         "poisson": per(m["poisson_ratio"]),
-        "restitution": per_pair(m["restitution"]),
-        "friction": per_pair(m["friction"]),
-        "rolling": per_pair(m["rolling_friction"]),
+        "restitution": per_pair("restitution"),
+        "friction": per_pair("friction"),
+        "rolling": per_pair("rolling_friction"),
     }
+
+
+def drum_wall_contact(study: Study) -> dict:
+    """The drum wall's own contact coefficients (drum.wall_*; None: the material's)."""
+    d = study["drum"]
+    return {"friction": d.get("wall_friction"), "rolling_friction": d.get("wall_rolling_friction")}
 
 
 def liquid_model(model: BridgeModel, ntypes: int = 3) -> dict:

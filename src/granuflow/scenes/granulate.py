@@ -57,7 +57,8 @@ def prepare(study: Study, point, source, deck) -> Plan:
     drum = study["drum"]
     steps = study.granulate_steps()
     context = {
-        **common.simulation(study), **common.materials(study), **common.liquid_model(study.bridge_model),
+        **common.simulation(study), **common.materials(study, wall=common.drum_wall_contact(study)),
+        **common.liquid_model(study.bridge_model),
         "drum_mesh": common.add_drum_mesh(study, deck),
         "bed_data": deck.add_input("bed.data", data),
         "liquid": common.fmt(point.liquid),
