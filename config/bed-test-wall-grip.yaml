@@ -1,16 +1,7 @@
-# The study at reduced scale (issue 14): the study's bed and parameters (config.yaml), cut to what
-# 2 cores can run over a few sittings. Every cut and what it costs:
-#   drum.revolutions 1 (study: 10): measured against the convergence run's 10 (config/study-convergence.yaml,
-#     docs/study/convergence.md): W1 vs 10 rev 0.30 component / 0.18 Leiden gamma 1 / 0.10 CPM, 3-15x the
-#     replicate scatter: it changes the answer. Leiden and CPM come within scatter from ~3 rev, component
-#     from 5-8. Raising it later extends every run from its restart files (nothing is re-run).
-#   engine.np 1: one rank per run, two runs share the machine (the decomposition is not a cut:
-#     docs/bench/scaling.md);
-#   sweep.replicates 2: every point twice, from two insertions: the scatter every shift is set against.
-# Run it in pieces, a point (or a method) at a time, e.g.
-#   bash scripts/sweep.sh config/study-reduced.yaml results/study-reduced/granulate/f0.04_L0.3/run.complete.json
-# Differs from config.yaml only in: name, drum.revolutions, sweep.replicates, dump_interval,
-# restart_interval, engine.np. Every key, its unit and range: workflow/schemas/config.schema.yaml, README.md.
+# What makes the bed tumble? A diagnostic variant of config/study-reduced.yaml (docs/study/bed_motion.md):
+# 0.6 revolution of the f = 4 %, L = 12 % point, dumps every 0.05 s, and the DEVIATION below.
+#   granuflow render config/bed-test-wall-grip.yaml --scene granulate --fill 0.04 --liquid 0.12 \
+#       --from results/study-reduced/fill/f0.04 --out RUN && granuflow run RUN && granuflow bed-motion RUN
 name: bed-test-wall-grip
 seed: 20261213                 # every random choice derives from this
 
@@ -18,7 +9,7 @@ drum:
   diameter: 0.100              # m, D
   thickness: 0.005             # m, T: periodic slice along the drum axis
   rpm: 36                      # rev/min, N (Fr = D w^2 / 2g = 0.07)
-  revolutions: 0.6            # diagnostic: the first surges
+  revolutions: 0.6             # diagnostic: the first surges
   chord_tolerance: 5.0e-5      # m, largest circle-to-facet gap of the wall mesh
   rotation: surface_velocity   # static mesh + surface velocity (13 % faster than moving_mesh)
   wall_friction: 1.0           # DEVIATION (Table 3: 0.5): a rough wall

@@ -93,6 +93,32 @@ def test_slice_too_thin_for_periodic_images(tmp_path, smoke_raw):
         config.load(write(tmp_path, smoke_raw))
 
 
+@pytest.mark.parametrize("drum, expect", [
+    ({"lifters": 4}, r"drum\.lifters = 4: needs drum\.lifter_height, drum\.lifter_width"),
+    ({"lifters": 4, "lifter_height": 1e-3, "lifter_width": 1e-3},
+     r"drum\.rotation = surface_velocity: not allowed with drum\.lifters; allowed: moving_mesh"),
+    ({"lifters": 4, "lifter_height": 5e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"},
+     r"drum\.lifter_height = 0\.005 m: not allowed; allowed: <= a quarter of the radius = 0\.00375 m"),
+    ({"lifters": 32, "lifter_height": 1e-3, "lifter_width": 2e-3, "rotation": "moving_mesh"},
+     r"drum\.lifter_width = 0\.002 m: 32 bars this wide would touch; allowed: < half the chord"),
+])
+def test_lifters_need_their_size_a_turning_mesh_and_room(tmp_path, smoke_raw, drum, expect):
+    smoke_raw["drum"].update(drum)
+    with pytest.raises(ConfigError, match=expect):
+        config.load(write(tmp_path, smoke_raw))
+
+
+def test_optional_keys_left_out_leave_the_scene_hash_alone(smoke_raw):
+    plain = config.Study(config.validate(smoke_raw))
+    smoke_raw["drum"].update({"lifters": 4, "lifter_height": 1e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"})
+    barred = config.Study(config.validate(smoke_raw))
+    keys = ("drum.diameter", "drum.lifters", "drum.lifter_height")
+    assert plain.restrict(keys).cfg == {"drum": {"diameter": 0.03}}
+    assert barred.restrict(keys).cfg["drum"]["lifters"] == 4
+    with pytest.raises(KeyError):
+        plain.restrict(("drum.no_such_key",))
+
+
 def test_fill_level_that_does_not_fit(tmp_path, smoke_raw):
     smoke_raw["sweep"]["fill_levels"] = [0.1, 0.39]
     with pytest.raises(ConfigError, match=r"sweep\.fill_levels\[1\] = 0\.39: the loose bed to insert would fill "

@@ -36,15 +36,39 @@ def test_wall_normals_point_inward_and_span_slice(tmp_path):
 
 def test_wall_distance_is_zero_on_every_facet_and_follows_a_turned_mesh():
     radius, tol = 0.05, 5e-5
+    profile = drum.wall_profile(radius, tol)
     n = drum.facet_count(radius, tol)
     w = 2 * math.pi / n
-    vertex = np.arange(n) * w
-    mid = vertex + w / 2
-    apothem = radius * math.cos(w / 2)
-    on_facets = np.concatenate([radius * np.exp(1j * vertex), apothem * np.exp(1j * mid)])
-    assert np.allclose(drum.wall_distance(on_facets.real, on_facets.imag, radius, tol), 0, atol=1e-12)
+    mids = (profile + np.roll(profile, -1, axis=0)) / 2
+    on_wall = np.vstack([profile, mids])
+    assert np.allclose(drum.wall_distance(on_wall[:, 0], on_wall[:, 1], profile), 0, atol=1e-12)
     # the circle would put a facet's middle a whole sagitta (~tol) away from the wall
-    assert drum.wall_distance(np.array([radius * math.cos(w / 2)]), np.array([radius * math.sin(w / 2)]),
-                              radius, tol)[0] == pytest.approx(radius * math.cos(w / 2) - radius, abs=1e-12)
-    turned = drum.wall_distance(np.array([apothem]), np.array([0.0]), radius, tol, turned=-w / 2)
+    on_circle = radius * np.array([[math.cos(w / 2), math.sin(w / 2)]])
+    assert drum.wall_distance(on_circle[:, 0], on_circle[:, 1], profile)[0] == pytest.approx(
+        radius * (1 - math.cos(w / 2)), rel=1e-9)
+    # turned by half a facet, a vertex sits where a facet's middle was
+    turned = drum.wall_distance(on_circle[:, 0], on_circle[:, 1], profile, turned=w / 2)
     assert turned[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_lifters_are_bars_on_the_wall_facing_the_drum(tmp_path):
+    radius, tol, k, h, width = 0.05, 5e-5, 4, 3e-3, 2e-3
+    profile = drum.wall_profile(radius, tol, k, h, width)
+    x, y = profile.T
+    area = 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y)  # > 0: counter-clockwise
+    circle = 0.5 * len(drum.wall_profile(radius, tol)) * radius ** 2 * math.sin(2 * math.pi / len(drum.wall_profile(radius, tol)))
+    assert area > 0 and area == pytest.approx(circle - k * h * width, rel=2e-4)
+    r = np.hypot(x, y)
+    assert np.sum(r < radius - 1e-9) == 2 * k  # two tip corners per bar, every other point on the circle
+    seg = np.hypot(*(np.roll(profile, -1, axis=0) - profile).T)
+    assert seg.max() <= 2 * radius * math.sin(math.pi / drum.facet_count(radius, tol)) + 1e-12
+    assert np.allclose(np.sort(seg)[: 3 * k], [width] * k + [h] * 2 * k, rtol=1e-9)  # bar tops, bar sides
+    # a particle centre 1 mm in front of a bar's tip is 1 mm from the wall
+    tip = radius * math.cos(math.asin(width / (2 * radius))) - h - 1e-3  # height from the bar's corners
+    assert drum.wall_distance(np.array([tip]), np.array([0.0]), profile)[0] == pytest.approx(1e-3, rel=1e-9)
+    mesh = drum.drum_wall(radius, 0.0, 0.005, tol, k, h, width)
+    centres = mesh.points[mesh.cells_dict["triangle"]].mean(axis=1)[:, :2]
+    inward = centres + 1e-5 * drum.triangle_normals(mesh)[:, :2]
+    # every normal points into the drum: a step along it moves away from the wall, into the open
+    assert np.all(drum.wall_distance(inward[:, 0], inward[:, 1], profile) > 0.9e-5)
+    assert np.all(np.hypot(inward[:, 0], inward[:, 1]) < np.hypot(centres[:, 0], centres[:, 1]) + 1e-5)

@@ -192,3 +192,27 @@ def test_the_drum_wall_takes_its_own_rolling_friction_and_reuses_the_fill(fill_r
     spin_wall = bed_motion(deck)["contact_spin"][-1]
     spin_default = bed_motion(granulate_run)["contact_spin"][-1]
     assert spin_wall < 0.5 * spin_default, (spin_wall, spin_default)  # measured 0.05 vs 0.23
+
+
+def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, tmp_path):
+    from granuflow import config
+    from granuflow.analysis.bed_motion import bed_motion
+    from granuflow.engine.runner import run
+    from granuflow.geometry.drum import lifters_of, wall_distance, wall_profile
+
+    smoke_raw["drum"].update({"lifters": 6, "lifter_height": 2e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"})
+    study = config.Study(config.validate(smoke_raw))
+    fill, gran = tmp_path / "fill", tmp_path / "g"
+    render(study, "fill", Point(SMOKE_FILL), fill)
+    run(fill)  # the runner checks the inserted counts
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), gran, source=fill)
+    run(gran)
+    profile = wall_profile(study.radius, study["drum"]["chord_tolerance"], **lifters_of(study["drum"]))
+    for state, turned in ((fill / "post" / "final.atoms", 0.0),
+                          (gran / "post" / "final.atoms", study.omega * study.granulate_steps() * study["simulation"]["timestep"])):
+        s = read_state(state)
+        gap = wall_distance(s.x[:, 0], s.x[:, 1], profile, turned) - s.radius
+        assert gap.min() > -0.05 * s.radius.min(), state  # nothing inside a bar: they are walls to LIGGGHTS
+        assert np.all(np.hypot(s.x[:, 0], s.x[:, 1]) < study.radius)
+    t = bed_motion(gran)
+    assert t["wall_contacts"][-1] > 0 and t["wall_omega"][-1] > 0.5

@@ -63,6 +63,27 @@ properties:
         minimum: 0
         maximum: 1
         unit: "-"
+      lifters:
+        description: >
+          Number of rectangular lifter bars on the wall, evenly spaced; unset: a smooth wall (the
+          study's). Needs drum.lifter_height, drum.lifter_width and drum.rotation moving_mesh (bars must
+          turn with the wall). A stated deviation, for testing what makes the bed tumble; the fill has them too.
+        type: integer
+        minimum: 1
+        maximum: 64
+        unit: "-"
+      lifter_height:
+        description: Height of a lifter bar, from its base corners on the wall (with drum.lifters).
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.5
+        unit: m
+      lifter_width:
+        description: Width of a lifter bar across the wall (with drum.lifters).
+        type: number
+        exclusiveMinimum: 0
+        maximum: 0.5
+        unit: m
 
   particles:
     description: Bidisperse bed of fines and seeds.

@@ -19,7 +19,7 @@ import numpy as np
 
 from granuflow.analysis.over_time import run_frames
 from granuflow.errors import DeckError
-from granuflow.geometry.drum import wall_distance
+from granuflow.geometry.drum import lifters_of, wall_distance, wall_profile
 from granuflow.io.dump import read_state
 from granuflow.rundir import read_manifest
 
@@ -39,6 +39,7 @@ def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
     drum = manifest.config.values["drum"]
     radius = float(drum["diameter"]) / 2
     mesh_turns = drum.get("rotation") == "moving_mesh"
+    profile = wall_profile(radius, drum["chord_tolerance"], **lifters_of(drum))
     rows = []
     for name, step, path in run_frames(run_dir):
         s = read_state(path)
@@ -49,7 +50,7 @@ def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
         wall, inner = r > radius - WALL_BAND, r < radius - INNER_DEPTH
         angle = np.degrees(np.arctan2(np.average(x[:, 0], weights=s.mass), -np.average(x[:, 1], weights=s.mass)))
         turned = omega * step * manifest.run.timestep if mesh_turns else 0.0
-        touching = wall_distance(x[:, 0], x[:, 1], radius, drum["chord_tolerance"], turned) < s.radius
+        touching = wall_distance(x[:, 0], x[:, 1], profile, turned) < s.radius
         # tangential speeds over the wall's: the centre's, the spin's at the contact, and the slip left
         centre, spin = w[touching] * r[touching] / radius, s.omega[touching, 2] * s.radius[touching] / (omega * radius)
         rows.append((name, step, step * manifest.run.timestep,

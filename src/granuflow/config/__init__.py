@@ -184,6 +184,13 @@ def section_defaults(name: str) -> dict:
             if "default" in _resolve(schema, v)}
 
 
+def _optional(section: str, key: str) -> bool:
+    """A key of the schema that may be left out (no default, not required)."""
+    schema, node = _section(section)
+    return key in node.get("properties", {}) and key not in node.get("required", ()) and \
+        "default" not in _resolve(schema, node["properties"][key])
+
+
 def check_section(name: str, values: dict, source: str = "config") -> None:
     """Validate ``values`` as the complete section ``name`` (same bounds and messages as a config)."""
     schema, node = _section(name)
@@ -240,6 +247,8 @@ class Study:
         part: dict = {}
         for key in keys:
             section, _, sub = key.partition(".")
+            if sub and sub not in self.cfg[section] and _optional(section, sub):
+                continue  # an optional key without default, not given: no value to read
             if sub:
                 part.setdefault(section, {})[sub] = copy.deepcopy(self.cfg[section][sub])
             else:
@@ -290,7 +299,12 @@ class Study:
         solid = (c.fines * physics.particle_volume(p["fines"]["diameter"] / 2)
                  + c.seeds * physics.particle_volume(p["seeds"]["diameter"] / 2))
         area = solid / (self.cfg["simulation"]["insertion_packing"] * self.cfg["drum"]["thickness"])
-        return segment_height(self.radius, area) - self.radius
+        return segment_height(self.insertion_radius, area) - self.insertion_radius
+
+    @property
+    def insertion_radius(self) -> float:
+        """The fill inserts inside the lifters' tips (insert/pack checks particles, not the wall mesh)."""
+        return self.radius - self.cfg["drum"].get("lifter_height", 0.0)
 
     def insertion_area_fraction(self, fill: float) -> float:
         p = self.cfg["particles"]
@@ -359,6 +373,29 @@ class Study:
                        "allowed: a fill level that gives at least one particle of each kind")
         return out
 
+    def _lifter_problems(self) -> list[str]:
+        drum, src = self.cfg["drum"], self._src()
+        given = [k for k in ("lifters", "lifter_height", "lifter_width") if k in drum]
+        if not given:
+            return []
+        if len(given) < 3:
+            missing = sorted({"lifters", "lifter_height", "lifter_width"} - set(given))
+            return [f"{src}drum.{given[0]} = {drum[given[0]]}: needs {', '.join('drum.' + k for k in missing)}; "
+                    "allowed: all three of drum.lifters, drum.lifter_height, drum.lifter_width, or none"]
+        out = []
+        if drum.get("rotation") != "moving_mesh":
+            out.append(f"{src}drum.rotation = {drum.get('rotation')}: not allowed with drum.lifters; allowed: moving_mesh "
+                       "(a surface velocity turns a smooth wall, not bars)")
+        r = drum["diameter"] / 2
+        if drum["lifter_height"] > 0.25 * r:
+            out.append(f"{src}drum.lifter_height = {drum['lifter_height']} m: not allowed; allowed: <= a quarter of "
+                       f"the radius = {0.25 * r:g} m")
+        room = 2 * r * math.sin(math.pi / drum["lifters"])  # chord between neighbouring bar centres
+        if drum["lifter_width"] >= 0.5 * room:
+            out.append(f"{src}drum.lifter_width = {drum['lifter_width']} m: {drum['lifters']} bars this wide would "
+                       f"touch; allowed: < half the chord between bars = {0.5 * room:.4g} m")
+        return out
+
     def _src(self) -> str:
         return f"{self.path}: " if self.path else ""
 
@@ -383,6 +420,7 @@ class Study:
         if drum["thickness"] < 2 * reach:
             out.append(f"{src}drum.thickness = {drum['thickness']} m: a particle would meet its own periodic image; "
                        f"allowed: >= 2 x (largest diameter x max_separation_ratio + skin) = {2 * reach:.4g} m")
+        out += self._lifter_problems()
         if drum["chord_tolerance"] > 0.05 * drum["diameter"]:
             out.append(f"{src}drum.chord_tolerance = {drum['chord_tolerance']} m: not allowed; "
                        f"allowed: <= 5 % of drum.diameter = {0.05 * drum['diameter']:g} m")

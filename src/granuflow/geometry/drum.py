@@ -15,11 +15,37 @@ def facet_count(radius: float, chord_tolerance: float) -> int:
     return max(n, 12)
 
 
-def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float) -> meshio.Mesh:
-    """Cylinder about +z through the origin from z0 to z1, two triangles per facet."""
+def wall_profile(radius: float, chord_tolerance: float, lifters: int = 0, lifter_height: float = 0.0,
+                 lifter_width: float = 0.0) -> np.ndarray:
+    """The wall's cross-section: a closed polygon (n, 2), counter-clockwise, first point not repeated.
+
+    A circle within the chord tolerance; with ``lifters``, that many rectangular bars (radial height,
+    width across) evenly spaced from angle 0, their sides parallel to their centre line. Each arc
+    between two bars is split evenly, so no facet is longer than the tolerance allows or a sliver."""
     n = facet_count(radius, chord_tolerance)
-    phi = 2.0 * math.pi * np.arange(n) / n
-    ring = np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
+    if not lifters:
+        phi = 2.0 * math.pi * np.arange(n) / n
+        return np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
+    half = math.asin(lifter_width / (2 * radius))  # the bar's base corners lie on the circle
+    step = 2.0 * math.pi / n
+    points = []
+    for k in range(lifters):
+        centre = 2.0 * math.pi * k / lifters
+        inward = -lifter_height * np.array([math.cos(centre), math.sin(centre)])
+        a, b = (radius * np.array([math.cos(centre + s), math.sin(centre + s)]) for s in (-half, half))
+        points += [a, a + inward, b + inward, b]
+        gap = 2.0 * math.pi / lifters - 2 * half  # arc to the next bar
+        m = max(1, math.ceil(gap / step))
+        phi = centre + half + gap * np.arange(1, m) / m
+        points += list(np.column_stack([radius * np.cos(phi), radius * np.sin(phi)]))
+    return np.array(points)
+
+
+def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float, lifters: int = 0,
+              lifter_height: float = 0.0, lifter_width: float = 0.0) -> meshio.Mesh:
+    """The profile (``wall_profile``) extruded along +z from z0 to z1, two triangles per segment."""
+    ring = wall_profile(radius, chord_tolerance, lifters, lifter_height, lifter_width)
+    n = len(ring)
     points = np.vstack([np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)])])
     i = np.arange(n)
     j = (i + 1) % n
@@ -28,16 +54,26 @@ def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float) -> me
     return meshio.Mesh(points, [("triangle", tris)])
 
 
-def wall_distance(x: np.ndarray, y: np.ndarray, radius: float, chord_tolerance: float,
-                  turned: float = 0.0) -> np.ndarray:
-    """Distance of points (x, y) from the faceted wall of ``drum_wall`` (inward positive), the mesh
-    turned by ``turned`` rad (a rotating mesh). Facets lie up to the tolerance inside the circle, so the
-    circle alone misplaces every contact away from a vertex."""
-    n = facet_count(radius, chord_tolerance)
-    width = 2.0 * math.pi / n
-    phi = np.mod(np.arctan2(y, x) - turned, 2.0 * math.pi)
-    mid = (np.floor(phi / width) + 0.5) * width
-    return radius * math.cos(width / 2) - np.hypot(x, y) * np.cos(phi - mid)
+def lifters_of(drum: dict) -> dict:
+    """The lifter arguments of ``wall_profile`` / ``drum_wall`` from a config's drum section."""
+    return {"lifters": drum.get("lifters", 0), "lifter_height": drum.get("lifter_height", 0.0),
+            "lifter_width": drum.get("lifter_width", 0.0)}
+
+
+def wall_distance(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: float = 0.0) -> np.ndarray:
+    """Distance of points (x, y) from the wall whose cross-section is ``profile`` (``wall_profile``),
+    turned by ``turned`` rad (a rotating mesh). Facets lie up to the tolerance inside the circle, so
+    the circle alone would misplace every contact away from a vertex."""
+    c, s = math.cos(turned), math.sin(turned)
+    a = profile @ np.array([[c, s], [-s, c]])
+    seg = np.roll(a, -1, axis=0) - a
+    p = np.column_stack([x, y])
+    out = np.full(len(p), np.inf)
+    for lo in range(0, len(p), 4096):  # points x segments in blocks
+        d = p[lo:lo + 4096, None, :] - a[None]
+        t = np.clip((d * seg).sum(-1) / (seg * seg).sum(-1), 0.0, 1.0)
+        out[lo:lo + 4096] = np.linalg.norm(d - t[..., None] * seg, axis=-1).min(axis=1)
+    return out
 
 
 def triangle_normals(mesh: meshio.Mesh) -> np.ndarray:

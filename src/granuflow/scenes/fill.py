@@ -14,7 +14,8 @@ from granuflow.scenes.base import Plan, Scene
 
 TEMPLATE = "fill.in.j2"
 #: Dry: the rotation, the liquid and the sieves do not change a fill (drum.rpm re-runs no fill).
-READS = ("seed", "drum.diameter", "drum.thickness", "drum.chord_tolerance", "particles", "material",
+READS = ("seed", "drum.diameter", "drum.thickness", "drum.chord_tolerance", "drum.lifters", "drum.lifter_height",
+         "drum.lifter_width", "particles", "material",
          "simulation.timestep", "simulation.max_rayleigh_fraction", "simulation.max_hertz_fraction", "simulation.skin",
          "simulation.thermo_interval", "simulation.restart_interval", "simulation.insertion_packing",
          "simulation.settle_time", "simulation.settle_speed")
@@ -33,7 +34,8 @@ def prepare(study: Study, point, source, deck) -> Plan:
         **common.simulation(study), **common.materials(study), **common.species(study), **common.drum_box(study),
         "drum_mesh": common.add_drum_mesh(study, deck),
         "n_fines": counts.fines, "n_seeds": counts.seeds,
-        "ins_radius": common.fmt(study.radius), "ins_ytop": common.fmt(top),
+        "ins_radius": common.fmt(study.insertion_radius),
+        "ins_ytop": common.fmt(top),
         "seed_ins_seeds": common.engine_seed(study["seed"], f"fill:{point.fill}{point.suffix}:seeds"),
         "seed_ins_fines": common.engine_seed(study["seed"], f"fill:{point.fill}{point.suffix}:fines"),
         "seed_templates": [common.engine_seed(study["seed"], f"template:{i}{point.suffix}") for i in range(4)],
