@@ -35,6 +35,7 @@ MANIFEST = "manifest.json"
 COMPLETE = "run.complete.json"
 FAILED = "run.failed.json"
 LOCK = "run.lock"  # held by the live `granuflow run` (engine.runner.RunLock)
+PIECES = "pieces.jsonl"  # one line per engine attempt: a run in pieces keeps its whole wall time
 
 
 def sha256(path: str | Path) -> str:
@@ -241,6 +242,17 @@ def write_completion(run_dir: Path, record: Completion) -> Path:
     tmp.write_text(json.dumps({**asdict(record), "point": record.point.to_json()}, indent=2) + "\n")
     os.replace(tmp, Path(run_dir) / COMPLETE)  # atomic: never a half-written marker
     return Path(run_dir) / COMPLETE
+
+
+def add_piece(run_dir: Path, piece: dict) -> None:
+    with open(Path(run_dir) / PIECES, "a") as f:
+        f.write(json.dumps(piece, sort_keys=True) + "\n")
+
+
+def read_pieces(run_dir: str | Path) -> list[dict]:
+    """Every engine attempt of this run since it last started from step 0 (``add_piece``), oldest first."""
+    path = Path(run_dir) / PIECES
+    return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.exists() else []
 
 
 def read_completion(run_dir: str | Path) -> Completion:

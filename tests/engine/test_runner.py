@@ -17,6 +17,7 @@ from conftest import SMOKE, SMOKE_FILL, SMOKE_LIQUID
 from granuflow.engine.logwatch import LogWatcher
 from granuflow.engine.runner import run
 from granuflow.errors import DeckError, EngineError
+from granuflow.rundir import read_pieces
 from granuflow.scenes.render import Point, render
 
 
@@ -129,6 +130,11 @@ def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
     assert 4000 <= record.resumed_from_step <= smoke_study.granulate_steps()
     assert record.steps == smoke_study.granulate_steps()  # the wetting step is not the scene's
     assert (deck / "post" / "final.atoms").exists() and (deck / "post" / "start.atoms").exists()
+    # both pieces are on record: the killed one up to its last thermo line, the resumed one to the end
+    killed, resumed = read_pieces(deck)
+    assert killed["from_step"] == 0 and killed["to_step"] >= 2000 and killed["exit_code"] != 0
+    assert resumed["from_step"] == record.resumed_from_step and resumed["exit_code"] == 0
+    assert resumed["wall_seconds"] == pytest.approx(record.wall_seconds, abs=1.0)
     # a complete run is not repeated
     assert run(deck).finished == record.finished
 
@@ -138,4 +144,5 @@ def test_force_reruns_from_scratch(smoke_study, tmp_path):
     first = run(deck)
     again = run(deck, force=True)
     assert again.resumed_from_step == 0 and again.finished >= first.finished
+    assert [p["from_step"] for p in read_pieces(deck)] == [0]  # a fresh start forgets the earlier run's pieces
     shutil.rmtree(deck)

@@ -30,10 +30,12 @@ from granuflow.rundir import (
     COMPLETE,
     FAILED,
     LOCK,
+    PIECES,
     Completion,
     Manifest,
     now,
     read_completion,
+    add_piece,
     read_manifest,
     sha256,
     write_completion,
@@ -194,6 +196,7 @@ def _run_locked(run_dir: Path, manifest: Manifest, np: int, launcher: str, force
         if not resume:  # an earlier attempt's restarts and frames are not this run's
             shutil.rmtree(run_dir / "restart", ignore_errors=True)
             shutil.rmtree(run_dir / "dumps", ignore_errors=True)
+            (run_dir / PIECES).unlink(missing_ok=True)
         else:
             _drop_frames_after(run_dir, resume[1])
         _clear_outputs(run_dir, keeps if resume else [])
@@ -260,6 +263,11 @@ def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) 
                 _kill(proc)
                 progress.close()
                 _remove_forced_restarts(run_dir)
+                last = watcher.poll().last
+                add_piece(run_dir, {"started": started, "finished": now(), "np": np,
+                                    "wall_seconds": round(time.monotonic() - t0, 3), "from_step": first,
+                                    "to_step": int(last["Step"]) if last and "Step" in last else None,
+                                    "exit_code": proc.returncode})
         state = watcher.poll()
         if resume and proc.returncode != 0 and not state.last:  # died before its first thermo line
             line = launch.first_error(run_dir / LOG, (run_dir / SCREEN).read_text(errors="replace"))
