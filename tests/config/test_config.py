@@ -42,6 +42,13 @@ def test_smoke_and_study_pass_check_cli():
         assert "ok (config hash" in res.stdout
 
 
+def test_every_shipped_config_loads():
+    shipped = sorted((SMOKE.parent).glob("*.yaml"))
+    assert len(shipped) >= 8  # smoke, study, its variants and diagnostics
+    for path in shipped:
+        config.load(path)  # raises ConfigError naming the key
+
+
 def test_defaults_are_filled(smoke_raw):
     smoke_raw["liquid"].pop("min_separation_ratio")
     cfg = config.validate(smoke_raw)
