@@ -31,3 +31,13 @@ def test_a_lump_on_a_slipping_wall_is_called_so():
          "com_angle_deg": np.array([0.0, 25.0, 30.0, 22.0, 24.0])}
     assert verdict(t).endswith("the wall slips under the bed (it does not turn with the drum)")
     assert "inner bed -0.10" in verdict(t)
+
+
+def test_a_carried_bed_that_falls_back_through_itself_tumbles():
+    # the f = 4 % bed in the drum with lifters: the wall layer carried, the inner bed falling
+    t = {"frame": np.array(["start", "a", "b", "c", "final"]), "step": np.arange(5),
+         "wall_omega": np.array([0.0, 0.9, 0.85, 0.7, 0.9]), "inner_omega": np.array([0.0, 0.9, -1.2, -0.2, 0.8]),
+         "com_angle_deg": np.array([0.0, 60.0, 80.0, 70.0, 60.0])}
+    assert verdict(t).endswith("it tumbles")
+    t["inner_omega"] = t["wall_omega"].copy()
+    assert "carries the bed round with it unsheared" in verdict(t)

@@ -73,4 +73,17 @@ def verdict(table: dict[str, np.ndarray]) -> str:
     inner_text = f"{np.nanmean(inner):+.2f}" if np.isfinite(inner).any() else "n/a (a bed thinner than 6 mm)"
     return (f"later frames: wall layer {wall:+.2f}, inner bed {inner_text} of the drum's angular velocity, centre "
             f"of mass {np.mean(table['com_angle_deg'][late]):.1f} deg from the bottom: "
-            + ("the wall carries the bed" if wall > 0.5 else "the wall slips under the bed (it does not turn with the drum)"))
+            + (_carried(table, late) if wall > 0.5 else "the wall slips under the bed (it does not turn with the drum)"))
+
+
+#: Mean |wall layer - inner bed| above which a carried bed is sheared: it rolls, cascades or falls.
+SHEARED = 0.3
+
+
+def _carried(table, late) -> str:
+    both = np.abs(table["wall_omega"][late] - table["inner_omega"][late])
+    if not np.isfinite(both).any():  # a bed thinner than INNER_DEPTH has no inside
+        return "the wall carries the bed"
+    shear = np.nanmean(both)
+    return (f"the wall carries the bed, and the bed moves against it (mean |wall - inner| {shear:.2f}): it tumbles"
+            if shear > SHEARED else f"the wall carries the bed round with it unsheared (mean |wall - inner| {shear:.2f})")
