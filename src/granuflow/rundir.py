@@ -250,7 +250,8 @@ def add_piece(run_dir: Path, piece: dict) -> None:
 
 
 def read_pieces(run_dir: str | Path) -> list[dict]:
-    """Every engine attempt of this run since it last started from step 0 (``add_piece``), oldest first."""
+    """Every engine attempt of this run since it last started from step 0 (``add_piece``), oldest first
+    (runs resumed from before the ledger existed lack their earlier pieces)."""
     path = Path(run_dir) / PIECES
     return [json.loads(line) for line in path.read_text().splitlines() if line.strip()] if path.exists() else []
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from granuflow.analysis.bed_motion import bed_motion, verdict
+from granuflow.analysis.bed_motion import bed_motion, contact_motion, verdict
 from granuflow.errors import DeckError
 
 
@@ -41,3 +41,21 @@ def test_a_carried_bed_that_falls_back_through_itself_tumbles():
     assert verdict(t).endswith("it tumbles")
     t["inner_omega"] = t["wall_omega"].copy()
     assert "carries the bed round with it unsheared" in verdict(t)
+
+
+def test_contact_speeds_of_a_rolling_a_resting_and_a_carried_sphere_on_a_wall_and_a_bar_side():
+    omega, big_r, a = 2.0, 0.05, 1e-3
+    # at the bottom of a smooth wall (contact at (0, -R)), the wall moving in +x
+    x = np.array([[0.0, -big_r + a, 0.0]] * 3)
+    contact = np.array([[0.0, -big_r]] * 3)
+    wall_speed = omega * big_r
+    v = np.array([[0.0, 0, 0], [0.0, 0, 0], [wall_speed, 0, 0]])
+    spin = np.array([0.0, wall_speed / a, 0.0])  # at rest; spinning in place (rolling, no slip); carried
+    centre, s, slip = contact_motion(x, v, spin, np.full(3, a), contact, omega, big_r)
+    assert np.allclose(centre, [0, 0, 1]) and np.allclose(s, [0, 1, 0]) and np.allclose(slip, [1, 0, 0])
+    # against a bar's side face (normal -x) at the contact c = (0.01, -0.045): the face pushes along its
+    # normal; along its tangent (+y) it moves at omega * c_x only: slip 0.01 / R, not the circle's 1
+    xb = np.array([[0.01 - a, -0.045, 0.0]])
+    centre, s, slip = contact_motion(xb, np.zeros((1, 3)), np.zeros(1), np.array([a]), np.array([[0.01, -0.045]]),
+                                     omega, big_r)
+    assert centre[0] == 0 and s[0] == 0 and slip[0] == pytest.approx(0.01 / big_r)

@@ -108,9 +108,15 @@ def test_slice_too_thin_for_periodic_images(tmp_path, smoke_raw):
      r"drum\.lifter_height = 0\.005 m: not allowed; allowed: <= a quarter of the radius = 0\.00375 m"),
     ({"lifters": 32, "lifter_height": 1e-3, "lifter_width": 2e-3, "rotation": "moving_mesh"},
      r"drum\.lifter_width = 0\.002 m: 32 bars this wide would touch; allowed: < half the chord"),
+    ({"lifters": 1, "lifter_height": 1e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"},
+     r"drum\.lifters = 1: not allowed; allowed: >= 2"),
+    ({"lifters": 4, "lifter_height": 3.75e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"},
+     r"fill_levels\[0\] = 0\.3: the loose bed to insert would fill .* of the circle inside the lifters' tips "
+     r"\(drum\.lifter_height\); allowed: fill level <= 0\.211"),
 ])
 def test_lifters_need_their_size_a_turning_mesh_and_room(tmp_path, smoke_raw, drum, expect):
     smoke_raw["drum"].update(drum)
+    smoke_raw["sweep"]["fill_levels"] = [0.3]  # fits the smooth drum (<= 0.375)
     with pytest.raises(ConfigError, match=expect):
         config.load(write(tmp_path, smoke_raw))
 

@@ -49,6 +49,11 @@ def test_wall_distance_is_zero_on_every_facet_and_follows_a_turned_mesh():
     # turned by half a facet, a vertex sits where a facet's middle was
     turned = drum.wall_distance(on_circle[:, 0], on_circle[:, 1], profile, turned=w / 2)
     assert turned[0] == pytest.approx(0.0, abs=1e-12)
+    # the sense of turning: a bar at angle 0 turned by +30 deg sits at +30 deg (counter-clockwise, as LIGGGHTS)
+    bars = drum.wall_profile(radius, tol, 2, 3e-3, 2e-3)
+    tip = drum.tip_radius(radius, 3e-3, 2e-3) * np.array([math.cos(math.pi / 6), math.sin(math.pi / 6)])
+    assert drum.wall_distance(tip[:1], tip[1:], bars, turned=math.pi / 6)[0] == pytest.approx(0, abs=1e-12)
+    assert drum.wall_distance(tip[:1], tip[1:], bars, turned=-math.pi / 6)[0] > 2e-3
 
 
 def test_lifters_are_bars_on_the_wall_facing_the_drum(tmp_path):

@@ -194,11 +194,12 @@ def test_the_drum_wall_takes_its_own_rolling_friction_and_reuses_the_fill(fill_r
     assert spin_wall < 0.5 * spin_default, (spin_wall, spin_default)  # measured 0.05 vs 0.23
 
 
-def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, tmp_path):
+def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, fill_run, tmp_path):
+    smooth_fill = fill_run
     from granuflow import config
     from granuflow.analysis.bed_motion import bed_motion
     from granuflow.engine.runner import run
-    from granuflow.geometry.drum import lifters_of, wall_distance, wall_profile
+    from granuflow.geometry.drum import profile_of, wall_distance
 
     smoke_raw["drum"].update({"lifters": 6, "lifter_height": 2e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"})
     study = config.Study(config.validate(smoke_raw))
@@ -207,7 +208,7 @@ def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, t
     run(fill)  # the runner checks the inserted counts
     render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), gran, source=fill)
     run(gran)
-    profile = wall_profile(study.radius, study["drum"]["chord_tolerance"], **lifters_of(study["drum"]))
+    profile = profile_of(study["drum"])
     for state, turned in ((fill / "post" / "final.atoms", 0.0),
                           (gran / "post" / "final.atoms", study.omega * study.granulate_steps() * study["simulation"]["timestep"])):
         s = read_state(state)
@@ -216,3 +217,22 @@ def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, t
         assert np.all(np.hypot(s.x[:, 0], s.x[:, 1]) < study.radius)
     t = bed_motion(gran)
     assert t["wall_contacts"][-1] > 0 and t["wall_omega"][-1] > 0.5
+    # a drum with lifters does not start from a smooth drum's fill
+    with pytest.raises(DeckError, match=r"was filled with other drum settings \(lifter_height, lifter_width, lifters\)"):
+        render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), tmp_path / "g2", source=smooth_fill)
+
+
+def test_a_deck_rendered_before_an_optional_key_existed_is_still_the_same_deck(fill_run, smoke_study):
+    import json
+
+    from granuflow.rundir import read_manifest
+    from granuflow.scenes import fill
+
+    # what fills recorded before drum.lifters existed: READS without the lifter keys
+    path = fill_run / "manifest.json"
+    data = json.loads(path.read_text())
+    assert not any("lifter" in k for k in data["config"]["keys"])  # absent keys are not recorded
+    old = read_manifest(fill_run)
+    record = render(smoke_study, "fill", Point(SMOKE_FILL), fill_run)  # an identical deck: kept as it is
+    assert read_manifest(fill_run).same_deck(old) and record == fill_run
+    assert any("lifter" in k for k in fill.READS)

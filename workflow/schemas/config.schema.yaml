@@ -69,7 +69,7 @@ properties:
           study's). Needs drum.lifter_height, drum.lifter_width and drum.rotation moving_mesh (bars must
           turn with the wall). A stated deviation, for testing what makes the bed tumble; the fill has them too.
         type: integer
-        minimum: 1
+        minimum: 2
         maximum: 64
         unit: "-"
       lifter_height:

@@ -19,7 +19,7 @@ import numpy as np
 
 from granuflow.analysis.over_time import run_frames
 from granuflow.errors import DeckError
-from granuflow.geometry.drum import lifters_of, wall_distance, wall_profile
+from granuflow.geometry.drum import profile_of, wall_nearest
 from granuflow.io.dump import read_state
 from granuflow.rundir import read_manifest
 
@@ -39,27 +39,43 @@ def bed_motion(run_dir: str | Path) -> dict[str, np.ndarray]:
     drum = manifest.config.values["drum"]
     radius = float(drum["diameter"]) / 2
     mesh_turns = drum.get("rotation") == "moving_mesh"
-    profile = wall_profile(radius, drum["chord_tolerance"], **lifters_of(drum))
+    profile = profile_of(drum)
     rows = []
     for name, step, path in run_frames(run_dir):
         s = read_state(path)
         x, v = s.x, s.v
         r2 = x[:, 0] ** 2 + x[:, 1] ** 2
         w = (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0]) / r2 / omega
-        r = np.sqrt(r2)
-        wall, inner = r > radius - WALL_BAND, r < radius - INNER_DEPTH
         angle = np.degrees(np.arctan2(np.average(x[:, 0], weights=s.mass), -np.average(x[:, 1], weights=s.mass)))
         turned = omega * step * manifest.run.timestep if mesh_turns else 0.0
-        touching = wall_distance(x[:, 0], x[:, 1], profile, turned) < s.radius
-        # tangential speeds over the wall's: the centre's, the spin's at the contact, and the slip left
-        centre, spin = w[touching] * r[touching] / radius, s.omega[touching, 2] * s.radius[touching] / (omega * radius)
+        depth, nearest = wall_nearest(x[:, 0], x[:, 1], profile, turned)
+        wall, inner = depth < WALL_BAND, depth > INNER_DEPTH  # from the wall itself: bars included
+        touching = depth < s.radius
+        _, spin, slip = contact_motion(x[touching], v[touching], s.omega[touching, 2], s.radius[touching],
+                                       nearest[touching], omega, radius)
         rows.append((name, step, step * manifest.run.timestep,
                      float(w[wall].mean()) if wall.any() else np.nan,
                      float(w[inner].mean()) if inner.any() else np.nan, float(w.std()), float(angle),
                      int(touching.sum()), float(spin.mean()) if touching.any() else np.nan,
-                     float((1.0 - centre - spin).mean()) if touching.any() else np.nan))
+                     float(slip.mean()) if touching.any() else np.nan))
     cols = list(zip(*rows))
     return {c: np.array(v) for c, v in zip(COLUMNS, cols)}
+
+
+def contact_motion(x: np.ndarray, v: np.ndarray, spin_z: np.ndarray, radius: np.ndarray, contact: np.ndarray,
+                   omega: float, drum_radius: float):
+    """Tangential speeds at the wall contacts of spheres (centres x, velocities v, spins spin_z about the
+    axis, radii) touching the wall at ``contact`` (its nearest points, a wall turning at ``omega``), over
+    the wall speed omega * drum_radius: the centre's, the spin's at the contact point, and the slip (the
+    wall's speed there minus both). Along the contact's own tangent, so a bar's side is read right."""
+    n = x[:, :2] - contact
+    n /= np.linalg.norm(n, axis=1, keepdims=True)  # from the wall to the centre
+    t = np.column_stack([n[:, 1], -n[:, 0]])  # n x z: the drum's direction of turning on a smooth wall
+    unit = omega * drum_radius
+    centre = (v[:, :2] * t).sum(axis=1) / unit
+    spin = spin_z * radius / unit
+    wall = omega * (contact[:, 0] * t[:, 1] - contact[:, 1] * t[:, 0]) / unit  # (omega z x c) . t
+    return centre, spin, wall - centre - spin
 
 
 def verdict(table: dict[str, np.ndarray]) -> str:

@@ -94,8 +94,12 @@ def run(deck: Path, np: int | None, launcher: str | None, force: bool, fresh: bo
     from granuflow.engine.runner import run as run_deck
 
     record = run_deck(deck, np=np, launcher=launcher, force=force, fresh=fresh)
+    from granuflow.rundir import read_pieces
+
     why = f", ended by {record.end_reason}" if record.end_reason else ""
-    click.echo(f"{record.scene} complete: {record.steps} steps in {record.wall_seconds} s{why}")
+    pieces = read_pieces(deck)
+    total = f"; {sum(p['wall_seconds'] for p in pieces):.1f} s over {len(pieces)} pieces" if len(pieces) > 1 else ""
+    click.echo(f"{record.scene} complete: {record.steps} steps in {record.wall_seconds} s{why}{total}")
 
 
 @bench.command("timestep")

@@ -20,6 +20,7 @@ import yaml
 from scipy.optimize import brentq
 
 from granuflow import physics
+from granuflow.geometry.drum import LIFTER_KEYS, tip_radius
 from granuflow.errors import ConfigError
 from granuflow.resources import schema_path
 
@@ -241,14 +242,20 @@ class Study:
     def hash(self) -> str:
         return config_hash(self.cfg)
 
+    def present(self, keys) -> tuple[str, ...]:
+        """``keys`` without the optional ones (no default) this config leaves out: what ``restrict``
+        copies, and what a manifest records, so that a new optional key leaves old decks the same."""
+        def given(key):
+            section, _, sub = key.partition(".")
+            return not sub or sub in self.cfg[section] or not _optional(section, sub)
+        return tuple(k for k in keys if given(k))
+
     def restrict(self, keys) -> "Study":
         """This study with only ``keys`` (sections or ``section.key``): what a scene may read. Reading
         anything else is a KeyError, so a scene's declared keys are all that can change its deck."""
         part: dict = {}
-        for key in keys:
+        for key in self.present(keys):
             section, _, sub = key.partition(".")
-            if sub and sub not in self.cfg[section] and _optional(section, sub):
-                continue  # an optional key without default, not given: no value to read
             if sub:
                 part.setdefault(section, {})[sub] = copy.deepcopy(self.cfg[section][sub])
             else:
@@ -304,7 +311,8 @@ class Study:
     @property
     def insertion_radius(self) -> float:
         """The fill inserts inside the lifters' tips (insert/pack checks particles, not the wall mesh)."""
-        return self.radius - self.cfg["drum"].get("lifter_height", 0.0)
+        d = self.cfg["drum"]
+        return tip_radius(self.radius, d.get("lifter_height", 0.0), d.get("lifter_width", 0.0))
 
     def insertion_area_fraction(self, fill: float) -> float:
         p = self.cfg["particles"]
@@ -361,9 +369,11 @@ class Study:
         if liquid is not None and not 0 < liquid <= 1:
             out.append(f"{src}liquid = {liquid}: not allowed; allowed: 0 < liquid content <= 1 (volume fraction)")
         frac = self.insertion_area_fraction(fill)
-        if frac > 0.9:
-            top = 0.9 * self.cfg["simulation"]["insertion_packing"] / self.cfg["particles"]["bulk_packing_fraction"]
-            out.append(f"{src}{key} = {fill}: the loose bed to insert would fill {frac:.0%} of the drum; "
+        room = 0.9 * (self.insertion_radius / self.radius) ** 2  # lifters leave the circle inside their tips
+        if frac > room:
+            top = room * self.cfg["simulation"]["insertion_packing"] / self.cfg["particles"]["bulk_packing_fraction"]
+            where = "the drum" if room == 0.9 else "the circle inside the lifters' tips (drum.lifter_height)"
+            out.append(f"{src}{key} = {fill}: the loose bed to insert would fill {frac / room * 0.9:.0%} of {where}; "
                        f"allowed: fill level <= {top:.3g} with simulation.insertion_packing = "
                        f"{self.cfg['simulation']['insertion_packing']}")
             return out
@@ -375,11 +385,11 @@ class Study:
 
     def _lifter_problems(self) -> list[str]:
         drum, src = self.cfg["drum"], self._src()
-        given = [k for k in ("lifters", "lifter_height", "lifter_width") if k in drum]
+        given = [k for k in LIFTER_KEYS if k in drum]
         if not given:
             return []
         if len(given) < 3:
-            missing = sorted({"lifters", "lifter_height", "lifter_width"} - set(given))
+            missing = [k for k in LIFTER_KEYS if k not in given]
             return [f"{src}drum.{given[0]} = {drum[given[0]]}: needs {', '.join('drum.' + k for k in missing)}; "
                     "allowed: all three of drum.lifters, drum.lifter_height, drum.lifter_width, or none"]
         out = []

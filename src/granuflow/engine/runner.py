@@ -263,11 +263,7 @@ def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) 
                 _kill(proc)
                 progress.close()
                 _remove_forced_restarts(run_dir)
-                last = watcher.poll().last
-                add_piece(run_dir, {"started": started, "finished": now(), "np": np,
-                                    "wall_seconds": round(time.monotonic() - t0, 3), "from_step": first,
-                                    "to_step": int(last["Step"]) if last and "Step" in last else None,
-                                    "exit_code": proc.returncode})
+                _record_piece(run_dir, watcher, started, t0, np, first, proc.returncode)
         state = watcher.poll()
         if resume and proc.returncode != 0 and not state.last:  # died before its first thermo line
             line = launch.first_error(run_dir / LOG, (run_dir / SCREEN).read_text(errors="replace"))
@@ -279,6 +275,17 @@ def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) 
         raise _fail(run_dir, manifest, "interrupted") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+def _record_piece(run_dir: Path, watcher: LogWatcher, started: str, t0: float, np: int, first: int, code) -> None:
+    """One line in pieces.jsonl; a failure to write it (a full disk) never hides the run's own outcome."""
+    last = watcher.poll().last
+    try:
+        add_piece(run_dir, {"started": started, "finished": now(), "np": np,
+                            "wall_seconds": round(time.monotonic() - t0, 3), "from_step": first,
+                            "to_step": int(last["Step"]) if last and "Step" in last else None, "exit_code": code})
+    except OSError as exc:
+        log.warning("%s: could not record this piece's wall time in %s (%s)", run_dir, PIECES, exc)
 
 
 def _remove_forced_restarts(run_dir: Path) -> None:

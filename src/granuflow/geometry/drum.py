@@ -54,26 +54,48 @@ def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float, lifte
     return meshio.Mesh(points, [("triangle", tris)])
 
 
+#: The config's drum keys of the lifters (all three or none), named as ``wall_profile``'s arguments.
+LIFTER_KEYS = ("lifters", "lifter_height", "lifter_width")
+
+
 def lifters_of(drum: dict) -> dict:
     """The lifter arguments of ``wall_profile`` / ``drum_wall`` from a config's drum section."""
-    return {"lifters": drum.get("lifters", 0), "lifter_height": drum.get("lifter_height", 0.0),
-            "lifter_width": drum.get("lifter_width", 0.0)}
+    return {k: drum.get(k, 0) for k in LIFTER_KEYS}
 
 
-def wall_distance(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: float = 0.0) -> np.ndarray:
+def profile_of(drum: dict) -> np.ndarray:
+    """``wall_profile`` of a config's drum section."""
+    return wall_profile(drum["diameter"] / 2, drum["chord_tolerance"], **lifters_of(drum))
+
+
+def tip_radius(radius: float, lifter_height: float, lifter_width: float) -> float:
+    """Distance from the axis to the middle of a bar's tip (its base corners lie on the circle)."""
+    return radius * math.cos(math.asin(lifter_width / (2 * radius))) - lifter_height if lifter_height else radius
+
+
+def wall_nearest(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: float = 0.0):
     """Distance of points (x, y) from the wall whose cross-section is ``profile`` (``wall_profile``),
-    turned by ``turned`` rad (a rotating mesh). Facets lie up to the tolerance inside the circle, so
-    the circle alone would misplace every contact away from a vertex."""
+    turned by ``turned`` rad (a rotating mesh), and the nearest wall point (n, 2). Facets lie up to
+    the tolerance inside the circle, so the circle alone would misplace every contact off a vertex."""
     c, s = math.cos(turned), math.sin(turned)
     a = profile @ np.array([[c, s], [-s, c]])
     seg = np.roll(a, -1, axis=0) - a
     p = np.column_stack([x, y])
-    out = np.full(len(p), np.inf)
+    dist, nearest = np.full(len(p), np.inf), np.empty_like(p)
     for lo in range(0, len(p), 4096):  # points x segments in blocks
         d = p[lo:lo + 4096, None, :] - a[None]
         t = np.clip((d * seg).sum(-1) / (seg * seg).sum(-1), 0.0, 1.0)
-        out[lo:lo + 4096] = np.linalg.norm(d - t[..., None] * seg, axis=-1).min(axis=1)
-    return out
+        foot = a[None] + t[..., None] * seg
+        gap = np.linalg.norm(p[lo:lo + 4096, None, :] - foot, axis=-1)
+        k = gap.argmin(axis=1)
+        rows = np.arange(len(k))
+        dist[lo:lo + 4096], nearest[lo:lo + 4096] = gap[rows, k], foot[rows, k]
+    return dist, nearest
+
+
+def wall_distance(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: float = 0.0) -> np.ndarray:
+    """The distance part of ``wall_nearest``."""
+    return wall_nearest(x, y, profile, turned)[0]
 
 
 def triangle_normals(mesh: meshio.Mesh) -> np.ndarray:

@@ -38,6 +38,9 @@ def materials(study: Study, ntypes: int = 3, wall: dict | None = None) -> dict:
     the wall type."""
     m = study["material"]
     per = lambda v: " ".join([fmt(v)] * ntypes)  # noqa: E731
+    unknown = set(wall or {}) - {"friction", "rolling_friction"}
+    if unknown:
+        raise ValueError(f"materials(wall=...): unknown coefficient(s) {sorted(unknown)}")
 
     def per_pair(key):
         w = (wall or {}).get(key)

@@ -9,13 +9,14 @@ import math
 
 from granuflow import physics
 from granuflow.config import Study
+from granuflow.geometry.drum import LIFTER_KEYS
 from granuflow.scenes import common
 from granuflow.scenes.base import Plan, Scene
 
 TEMPLATE = "fill.in.j2"
 #: Dry: the rotation, the liquid and the sieves do not change a fill (drum.rpm re-runs no fill).
-READS = ("seed", "drum.diameter", "drum.thickness", "drum.chord_tolerance", "drum.lifters", "drum.lifter_height",
-         "drum.lifter_width", "particles", "material",
+READS = ("seed", "drum.diameter", "drum.thickness", "drum.chord_tolerance", *(f"drum.{k}" for k in LIFTER_KEYS),
+         "particles", "material",
          "simulation.timestep", "simulation.max_rayleigh_fraction", "simulation.max_hertz_fraction", "simulation.skin",
          "simulation.thermo_interval", "simulation.restart_interval", "simulation.insertion_packing",
          "simulation.settle_time", "simulation.settle_speed")

@@ -10,7 +10,7 @@ from __future__ import annotations
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.io.dump import DEFAULT_PAIR_KEYWORDS, pair_column_names
-from granuflow.scenes import common
+from granuflow.scenes import common, fill
 from granuflow.scenes.base import Plan, Scene
 
 TEMPLATE = "granulate.in.j2"
@@ -46,9 +46,12 @@ def prepare(study: Study, point, source, deck) -> Plan:
         raise DeckError(f"--from {source.dir} is a fill run at fill level {src.point.fill}, not {point.fill}")
     for section in ("drum", "particles", "material"):
         theirs = src.config.values[section]
-        ours = {k: v for k, v in study[section].items() if k in theirs}
+        # the keys the fill read, and those it would have read had they been set (drum.lifters in
+        # this config only: a smooth fill is not a drum with lifters)
+        could = {k.partition(".")[2] for k in fill.READS if k.startswith(section + ".")} or set(study[section])
+        ours = {k: v for k, v in study[section].items() if k in theirs or k in could}
         if theirs != ours:
-            diff = sorted(k for k in theirs if ours.get(k) != theirs[k])
+            diff = sorted(k for k in set(theirs) | set(ours) if ours.get(k) != theirs.get(k))
             raise DeckError(f"--from {source.dir} was filled with other {section} settings ({', '.join(diff)}); "
                             "re-run the fill scene with this config")
     data = source.dir / "post" / "final.data"

@@ -116,7 +116,7 @@ def build_manifest(study: Study, spec: Scene, point: Point, plan, deck: DeckWrit
     engine = study["engine"]
     manifest = Manifest(
         format=FORMAT, scene=scene, backend=spec.backend, point=point,
-        config=ConfigSlice(keys=spec.reads, values=part.cfg, hash=part.hash,
+        config=ConfigSlice(keys=study.present(spec.reads), values=part.cfg, hash=part.hash,
                            path=str(study.path) if study.path else None),
         template={"name": plan.template, "sha256": sha256(Path(template.filename))},
         source=_source_info(src.dir) if src else None,
