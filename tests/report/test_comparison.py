@@ -56,8 +56,12 @@ def test_only_the_listed_results_are_reported(tmp_path):
     files = _tree(tmp_path / "results")
     t = read_csv(comparison.report(files[:5], tmp_path / "out")[0])  # the first point only
     assert set(t["liquid"]) == {0.12}
-    with pytest.raises(GranuflowError, match="are the same result"):
-        comparison.collect([files[0], tmp_path / "results"])
+    # the same file twice is one result; a different result for the same curve is refused, naming both
+    assert len(comparison.collect([files[0], tmp_path / "results"])) == len(files)
+    other = _write(tmp_path / "other/gsd.csv", [0, 1, 2, 4, 5.66], [0, 0.2, 0.3, 0.8, 1.0], "sieve", "moving_mesh",
+                   "final", 0.04, 0.12)
+    with pytest.raises(GranuflowError, match=r"other/gsd.csv and .*hold different results for the same curve"):
+        comparison.collect([tmp_path / "results", other])
 
 
 def test_network_gsd_is_compared_on_the_sieve_grid_not_its_own(tmp_path):
@@ -184,3 +188,30 @@ def test_summary_says_whether_the_drum_turned_the_bed(tmp_path, smoke_study):
                                "leiden", "gamma=1", 0.5, record))
     t = read_csv(comparison.report(files, tmp_path / "out")[0])
     assert list(t["bed_follows_drum"][np.argsort(t["liquid"])]) == ["no", "yes"]
+    # once the runs are gone, the report's archive still knows
+    for run in runs.values():
+        (run / "run.complete.json").unlink()
+    t = read_csv(comparison.report([tmp_path / "out/curves"], tmp_path / "again")[0])
+    assert list(t["bed_follows_drum"][np.argsort(t["liquid"])]) == ["no", "yes"]
+    archived = json.loads((tmp_path / "out/curves/final/leiden_1/f0.04_L0.12/gsd.json").read_text())["archived"]
+    assert archived["run"]["config_hash"] and archived["from"] == str(files[0])
+
+
+def test_the_archive_alone_reproduces_the_report_and_grows_with_new_runs(tmp_path):
+    files = _tree(tmp_path / "results")
+    out = tmp_path / "docs"
+    comparison.report(files[:5], out)  # the first point
+    first = {n: (out / n).read_text() for n in ("summary.csv", "shifts.csv", "best_fit.csv")}
+    assert len(list((out / "curves").rglob("gsd.csv"))) == 5
+    assert (out / "curves/final/sieve_moving_mesh/f0.04_L0.12/gsd.csv").read_bytes() == files[0].read_bytes()
+    # from the archive alone, into the same directory: the same tables
+    comparison.report([out / "curves"], out)
+    assert {n: (out / n).read_text() for n in first} == first
+    # the archive plus the second point's runs (the first point's too: the same results, kept once)
+    t = read_csv(comparison.report([out / "curves", tmp_path / "results"], out)[0])
+    assert set(t["liquid"]) == {0.12, 0.3} and len(t["method"]) == len(files)
+    assert len(list((out / "curves").rglob("gsd.csv"))) == len(files)
+    # the archive holds the last report's curves, no more
+    comparison.report(files[5:], out)
+    assert {float(p.parent.name.split("_L")[1]) for p in (out / "curves").rglob("gsd.csv")} == {0.3}
+    assert not list(out.glob(".curves*"))

@@ -12,12 +12,15 @@ from granuflow.cli import cli
 @cli.command()
 @click.argument("results", nargs=-1, required=True, type=click.Path(exists=True, path_type=Path))
 @click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Directory for summary.csv, best_fit.csv and the figures.")
+              help="Directory for summary.csv, best_fit.csv, shifts.csv, the figures and curves/ (every GSD read, "
+                   "with its record: an input for a later report once the runs are gone).")
 def report(results: tuple[Path, ...], out: Path) -> None:
     """Summarise the gsd.csv files RESULTS (a directory: every gsd.csv below it), each identified by
     its record gsd.json: d10/d50/d90 and KS/W1 against sieving (of the same replicate), the Leiden /
     CPM resolution closest to sieving and to settling per point (best_fit.csv), plus GSD figures per
-    sweep point (all methods), per method (effect of f and of L) and granulated vs control."""
+    sweep point (all methods), per method (effect of f and of L) and granulated vs control. Pass an
+    earlier report's OUT/curves with new results to extend it; a curve found in both is kept once if
+    they agree and refused if they differ."""
     from granuflow.report.comparison import report as make_report
 
     from granuflow.io.tables import read_csv

@@ -13,7 +13,7 @@ granulated state against the wetted, unrotated control.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +21,7 @@ import numpy as np
 from granuflow.analysis.gsd import GSD, distances, read_gsd_csv, shift_log
 from granuflow.errors import GranuflowError
 from granuflow.io.tables import write_csv
+from granuflow.report.archive import write_archive
 from granuflow.report.figures import plot_gsd
 from granuflow.rundir import read_completion, read_manifest
 
@@ -41,6 +42,8 @@ class Curve:
     path: str = ""
     replicate: int = 0  # sweep.replicates: another insertion of the same point (the run-to-run scatter)
     bed_follows_drum: str = ""  # "yes" / "no" for the granulate run behind the GSD, "" where unknown
+    record: dict = field(default_factory=dict, compare=False, repr=False)  # gsd.json as read
+    table: str = field(default="", compare=False, repr=False)  # gsd.csv as read, byte for byte (the archive's copy)
 
     @property
     def value(self) -> str:
@@ -101,10 +104,12 @@ def read_curve(gsd_csv: str | Path) -> Curve:
     if not isinstance(replicate, int) or isinstance(replicate, bool) or replicate < 0:
         raise GranuflowError(f"{rec_path}: point.replicate = {replicate!r} is not a replicate number (0, 1, ...); {redo}")
     _, gsd, _ = read_gsd_csv(gsd_csv, rec["method"], rec["param"])
+    archived = rec.get("archived")  # a curve from a report's archive: its run is gone, its record says how it went
+    follows = archived.get("bed_follows_drum", "") if isinstance(archived, dict) else bed_follows_drum(rec.get("run"))
     return Curve(rec["method"], rec["param"], rec["frame"], fill, liquid, gsd,
                  number(rec["fine_diameter_mm"], "fine_diameter_mm"), series,
                  float("nan") if spanning is None else number(spanning, "spanning_mass_fraction"), str(gsd_csv),
-                 replicate, bed_follows_drum(rec.get("run")))
+                 replicate, follows, rec, gsd_csv.read_text())
 
 
 def bed_follows_drum(run) -> str:
@@ -128,21 +133,30 @@ def bed_follows_drum(run) -> str:
 
 
 def collect(inputs) -> list[Curve]:
-    """The curves of the given gsd.csv files; a directory stands for every gsd.csv below it."""
+    """The curves of the given gsd.csv files; a directory stands for every gsd.csv below it. The same
+    result found twice (a report's archive and the run it came from, say) is kept once if the two
+    agree: the same GSD from the same config; if they differ, GranuflowError naming both."""
     files = []
     for item in map(Path, inputs):
         files += sorted(item.rglob("gsd.csv")) if item.is_dir() else [item]
     if not files:
         raise GranuflowError(f"no gsd.csv in {', '.join(map(str, inputs))}; run the sweep first (`snakemake`)")
-    curves = [read_curve(f) for f in files]
     seen: dict = {}
-    for c in curves:
+    for c in map(read_curve, files):
         key = (c.method, c.param, c.frame, c.fill, c.liquid, c.replicate)
-        if key in seen:
-            raise GranuflowError(f"{c.path} and {seen[key]} are the same result ({c.label}, {c.frame}, "
-                                 f"f = {c.fill:g}, L = {c.liquid:g}, replicate {c.replicate}); pass one of them")
-        seen[key] = c.path
-    return curves
+        first = seen.setdefault(key, c)
+        if first is not c and not same_result(first, c):
+            raise GranuflowError(f"{c.path} and {first.path} hold different results for the same curve ({c.label}, "
+                                 f"{c.frame}, f = {c.fill:g}, L = {c.liquid:g}, replicate {c.replicate}; config "
+                                 f"{c.record.get('config_hash')} vs {first.record.get('config_hash')}); pass one of them")
+    return [seen[k] for k in sorted(seen)]  # an order of their own, not their paths': the same tables from anywhere
+
+
+def same_result(a: Curve, b: Curve) -> bool:
+    """Two reads of one result: the same config and, to the last digit written, the same GSD."""
+    return (a.record.get("config_hash") == b.record.get("config_hash")
+            and np.array_equal(a.gsd.size_mm, b.gsd.size_mm)
+            and np.array_equal(a.gsd.cum_mass_fraction, b.gsd.cum_mass_fraction))
 
 
 def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
@@ -318,8 +332,10 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
 def report(inputs, out: Path) -> tuple[Path, list[Path]]:
     """summary.csv, best_fit.csv (no rows where no point has sieving or settling), shifts.csv (the
     effect of f, of L and of the rotation against the replicate scatter) and the figures in ``out``
-    from the given gsd.csv files (or directories)."""
+    from the given gsd.csv files (or directories), and every curve it read in ``out``/curves
+    (report.archive): a later report can start from them once the runs are gone."""
     curves = collect(inputs)
+    write_archive(curves, out)
     table = write_csv(Path(out) / "summary.csv", summary(curves))
     write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
     write_csv(Path(out) / "shifts.csv", shifts(curves))
