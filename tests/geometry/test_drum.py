@@ -19,7 +19,7 @@ def test_facet_count_meets_chord_tolerance():
 
 
 def test_wall_normals_point_inward_and_span_slice(tmp_path):
-    mesh = drum.drum_wall(0.05, 0.0, 0.005, 5e-5)
+    mesh = drum.drum_wall(drum.wall_profile(0.05, 5e-5), 0.0, 0.005)
     tris = mesh.cells_dict["triangle"]
     assert len(tris) == 2 * drum.facet_count(0.05, 5e-5)
     centres = mesh.points[tris].mean(axis=1)
@@ -34,26 +34,26 @@ def test_wall_normals_point_inward_and_span_slice(tmp_path):
     assert np.allclose(drum.triangle_normals(back), normals)
 
 
-def test_wall_distance_is_zero_on_every_facet_and_follows_a_turned_mesh():
+def test_wall_nearest_is_zero_on_every_facet_and_follows_a_turned_mesh():
     radius, tol = 0.05, 5e-5
     profile = drum.wall_profile(radius, tol)
     n = drum.facet_count(radius, tol)
     w = 2 * math.pi / n
     mids = (profile + np.roll(profile, -1, axis=0)) / 2
     on_wall = np.vstack([profile, mids])
-    assert np.allclose(drum.wall_distance(on_wall[:, 0], on_wall[:, 1], profile), 0, atol=1e-12)
+    assert np.allclose(drum.wall_nearest(on_wall[:, 0], on_wall[:, 1], profile)[0], 0, atol=1e-12)
     # the circle would put a facet's middle a whole sagitta (~tol) away from the wall
     on_circle = radius * np.array([[math.cos(w / 2), math.sin(w / 2)]])
-    assert drum.wall_distance(on_circle[:, 0], on_circle[:, 1], profile)[0] == pytest.approx(
+    assert drum.wall_nearest(on_circle[:, 0], on_circle[:, 1], profile)[0][0] == pytest.approx(
         radius * (1 - math.cos(w / 2)), rel=1e-9)
     # turned by half a facet, a vertex sits where a facet's middle was
-    turned = drum.wall_distance(on_circle[:, 0], on_circle[:, 1], profile, turned=w / 2)
+    turned = drum.wall_nearest(on_circle[:, 0], on_circle[:, 1], profile, turned=w / 2)[0]
     assert turned[0] == pytest.approx(0.0, abs=1e-12)
     # the sense of turning: a bar at angle 0 turned by +30 deg sits at +30 deg (counter-clockwise, as LIGGGHTS)
     bars = drum.wall_profile(radius, tol, 2, 3e-3, 2e-3)
     tip = drum.tip_radius(radius, 3e-3, 2e-3) * np.array([math.cos(math.pi / 6), math.sin(math.pi / 6)])
-    assert drum.wall_distance(tip[:1], tip[1:], bars, turned=math.pi / 6)[0] == pytest.approx(0, abs=1e-12)
-    assert drum.wall_distance(tip[:1], tip[1:], bars, turned=-math.pi / 6)[0] > 2e-3
+    assert drum.wall_nearest(tip[:1], tip[1:], bars, turned=math.pi / 6)[0][0] == pytest.approx(0, abs=1e-12)
+    assert drum.wall_nearest(tip[:1], tip[1:], bars, turned=-math.pi / 6)[0][0] > 2e-3
 
 
 def test_lifters_are_bars_on_the_wall_facing_the_drum(tmp_path):
@@ -70,10 +70,10 @@ def test_lifters_are_bars_on_the_wall_facing_the_drum(tmp_path):
     assert np.allclose(np.sort(seg)[: 3 * k], [width] * k + [h] * 2 * k, rtol=1e-9)  # bar tops, bar sides
     # a particle centre 1 mm in front of a bar's tip is 1 mm from the wall
     tip = radius * math.cos(math.asin(width / (2 * radius))) - h - 1e-3  # height from the bar's corners
-    assert drum.wall_distance(np.array([tip]), np.array([0.0]), profile)[0] == pytest.approx(1e-3, rel=1e-9)
-    mesh = drum.drum_wall(radius, 0.0, 0.005, tol, k, h, width)
+    assert drum.wall_nearest(np.array([tip]), np.array([0.0]), profile)[0][0] == pytest.approx(1e-3, rel=1e-9)
+    mesh = drum.drum_wall(profile, 0.0, 0.005)
     centres = mesh.points[mesh.cells_dict["triangle"]].mean(axis=1)[:, :2]
     inward = centres + 1e-5 * drum.triangle_normals(mesh)[:, :2]
     # every normal points into the drum: a step along it moves away from the wall, into the open
-    assert np.all(drum.wall_distance(inward[:, 0], inward[:, 1], profile) > 0.9e-5)
+    assert np.all(drum.wall_nearest(inward[:, 0], inward[:, 1], profile)[0] > 0.9e-5)
     assert np.all(np.hypot(inward[:, 0], inward[:, 1]) < np.hypot(centres[:, 0], centres[:, 1]) + 1e-5)

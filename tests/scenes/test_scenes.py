@@ -199,7 +199,7 @@ def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, f
     from granuflow import config
     from granuflow.analysis.bed_motion import bed_motion
     from granuflow.engine.runner import run
-    from granuflow.geometry.drum import profile_of, wall_distance
+    from granuflow.geometry.drum import profile_of, wall_nearest
 
     smoke_raw["drum"].update({"lifters": 6, "lifter_height": 2e-3, "lifter_width": 1e-3, "rotation": "moving_mesh"})
     study = config.Study(config.validate(smoke_raw))
@@ -212,7 +212,7 @@ def test_lifters_are_walls_the_bed_is_filled_between_and_carried_by(smoke_raw, f
     for state, turned in ((fill / "post" / "final.atoms", 0.0),
                           (gran / "post" / "final.atoms", study.omega * study.granulate_steps() * study["simulation"]["timestep"])):
         s = read_state(state)
-        gap = wall_distance(s.x[:, 0], s.x[:, 1], profile, turned) - s.radius
+        gap = wall_nearest(s.x[:, 0], s.x[:, 1], profile, turned)[0] - s.radius
         assert gap.min() > -0.05 * s.radius.min(), state  # nothing inside a bar: they are walls to LIGGGHTS
         assert np.all(np.hypot(s.x[:, 0], s.x[:, 1]) < study.radius)
     t = bed_motion(gran)

@@ -26,7 +26,7 @@ def wall_profile(radius: float, chord_tolerance: float, lifters: int = 0, lifter
     if not lifters:
         phi = 2.0 * math.pi * np.arange(n) / n
         return np.column_stack([radius * np.cos(phi), radius * np.sin(phi)])
-    half = math.asin(lifter_width / (2 * radius))  # the bar's base corners lie on the circle
+    half = bar_half_angle(radius, lifter_width)
     step = 2.0 * math.pi / n
     points = []
     for k in range(lifters):
@@ -41,10 +41,13 @@ def wall_profile(radius: float, chord_tolerance: float, lifters: int = 0, lifter
     return np.array(points)
 
 
-def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float, lifters: int = 0,
-              lifter_height: float = 0.0, lifter_width: float = 0.0) -> meshio.Mesh:
-    """The profile (``wall_profile``) extruded along +z from z0 to z1, two triangles per segment."""
-    ring = wall_profile(radius, chord_tolerance, lifters, lifter_height, lifter_width)
+def bar_half_angle(radius: float, lifter_width: float) -> float:
+    """Half the angle a bar's base spans: its base corners lie on the circle."""
+    return math.asin(lifter_width / (2 * radius))
+
+
+def drum_wall(ring: np.ndarray, z0: float, z1: float) -> meshio.Mesh:
+    """A wall cross-section (``wall_profile``) extruded along +z from z0 to z1, two triangles per segment."""
     n = len(ring)
     points = np.vstack([np.column_stack([ring, np.full(n, z0)]), np.column_stack([ring, np.full(n, z1)])])
     i = np.arange(n)
@@ -58,19 +61,14 @@ def drum_wall(radius: float, z0: float, z1: float, chord_tolerance: float, lifte
 LIFTER_KEYS = ("lifters", "lifter_height", "lifter_width")
 
 
-def lifters_of(drum: dict) -> dict:
-    """The lifter arguments of ``wall_profile`` / ``drum_wall`` from a config's drum section."""
-    return {k: drum.get(k, 0) for k in LIFTER_KEYS}
-
-
 def profile_of(drum: dict) -> np.ndarray:
-    """``wall_profile`` of a config's drum section."""
-    return wall_profile(drum["diameter"] / 2, drum["chord_tolerance"], **lifters_of(drum))
+    """``wall_profile`` of a config's drum section: the one way from config to wall."""
+    return wall_profile(drum["diameter"] / 2, drum["chord_tolerance"], **{k: drum.get(k, 0) for k in LIFTER_KEYS})
 
 
 def tip_radius(radius: float, lifter_height: float, lifter_width: float) -> float:
     """Distance from the axis to the middle of a bar's tip (its base corners lie on the circle)."""
-    return radius * math.cos(math.asin(lifter_width / (2 * radius))) - lifter_height if lifter_height else radius
+    return radius * math.cos(bar_half_angle(radius, lifter_width)) - lifter_height if lifter_height else radius
 
 
 def wall_nearest(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: float = 0.0):
@@ -91,11 +89,6 @@ def wall_nearest(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: floa
         rows = np.arange(len(k))
         dist[lo:lo + 4096], nearest[lo:lo + 4096] = gap[rows, k], foot[rows, k]
     return dist, nearest
-
-
-def wall_distance(x: np.ndarray, y: np.ndarray, profile: np.ndarray, turned: float = 0.0) -> np.ndarray:
-    """The distance part of ``wall_nearest``."""
-    return wall_nearest(x, y, profile, turned)[0]
 
 
 def triangle_normals(mesh: meshio.Mesh) -> np.ndarray:

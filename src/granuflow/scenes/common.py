@@ -7,7 +7,7 @@ import math
 
 from granuflow import physics
 from granuflow.config import Study
-from granuflow.geometry.drum import drum_wall, lifters_of
+from granuflow.geometry.drum import drum_wall, profile_of
 from granuflow.physics.bridge import BridgeModel
 
 #: LIGGGHTS atom types. Type 1 must exist and types start at 1.
@@ -100,7 +100,7 @@ def drum_box(study: Study) -> dict:
 
 def add_drum_mesh(study: Study, deck) -> str:
     d = study["drum"]
-    return deck.add_mesh("drum", drum_wall(study.radius, 0.0, d["thickness"], d["chord_tolerance"], **lifters_of(d)))
+    return deck.add_mesh("drum", drum_wall(profile_of(d), 0.0, d["thickness"]))
 
 
 def species(study: Study) -> dict:
