@@ -185,11 +185,12 @@ def section_defaults(name: str) -> dict:
             if "default" in _resolve(schema, v)}
 
 
-def _optional(section: str, key: str) -> bool:
-    """A key of the schema that may be left out (no default, not required)."""
+@functools.lru_cache(maxsize=None)
+def _optional(section: str) -> frozenset[str]:
+    """The keys of a schema section that may be left out (no default, not required)."""
     schema, node = _section(section)
-    return key in node.get("properties", {}) and key not in node.get("required", ()) and \
-        "default" not in _resolve(schema, node["properties"][key])
+    return frozenset(k for k, v in node.get("properties", {}).items()
+                     if k not in node.get("required", ()) and "default" not in _resolve(schema, v))
 
 
 def check_section(name: str, values: dict, source: str = "config") -> None:
@@ -247,7 +248,7 @@ class Study:
         copies, and what a manifest records, so that a new optional key leaves old decks the same."""
         def given(key):
             section, _, sub = key.partition(".")
-            return not sub or sub in self.cfg[section] or not _optional(section, sub)
+            return not sub or sub in self.cfg[section] or sub not in _optional(section)
         return tuple(k for k in keys if given(k))
 
     def restrict(self, keys) -> "Study":
