@@ -215,3 +215,55 @@ def test_the_archive_alone_reproduces_the_report_and_grows_with_new_runs(tmp_pat
     comparison.report(files[5:], out)
     assert {float(p.parent.name.split("_L")[1]) for p in (out / "curves").rglob("gsd.csv")} == {0.3}
     assert not list(out.glob(".curves*"))
+
+
+def test_a_rerun_replaces_its_archived_curve_and_the_archive_keeps_what_a_gone_run_knew(tmp_path):
+    import json
+
+    files = _tree(tmp_path / "results")
+    out = tmp_path / "docs"
+    comparison.report(files, out)
+    rec = out / "curves/final/leiden_1/f0.04_L0.12/gsd.json"
+    record = json.loads(rec.read_text())
+    record["archived"]["bed_follows_drum"] = "no"  # what the run said before it was deleted
+    rec.write_text(json.dumps(record))
+    # the same result from a run that is gone (it knows nothing of the bed): the archive's copy wins, either order
+    for inputs in ([tmp_path / "results", out / "curves"], [out / "curves", tmp_path / "results"]):
+        t = read_csv(comparison.report(inputs, out)[0])
+        row = (t["method"] == "leiden") & (t["frame"] == "final") & (t["liquid"] == 0.12)
+        assert list(t["bed_follows_drum"][row]) == ["no"]
+    # a point re-run with another result replaces its archived curve, and says so
+    rerun = _write(tmp_path / "rerun/gsd.csv", [0.5, 1.5, 3.0], [0.2, 0.6, 1.0], "leiden", "gamma=1", "final",
+                   0.04, 0.12, spanning=0.75)
+    notes: list = []
+    t = read_csv(comparison.report([out / "curves", rerun], out, notes)[0])
+    row = (t["method"] == "leiden") & (t["frame"] == "final") & (t["liquid"] == 0.12)
+    assert t["d50_mm"][row][0] == 1.5 and len(t["method"]) == len(files)
+    assert len(notes) == 1 and "rerun/gsd.csv replaces the archived" in notes[0]
+    # two runs that disagree: refused, both named
+    other = _write(tmp_path / "other/gsd.csv", [0.5, 3.0], [0.5, 1.0], "leiden", "gamma=1", "final", 0.04, 0.12)
+    with pytest.raises(GranuflowError, match=r"other/gsd.csv and .*rerun/gsd.csv hold different results"):
+        comparison.collect([rerun, other])
+
+
+def test_a_report_inside_its_results_does_not_read_its_own_archive(tmp_path):
+    files = _tree(tmp_path / "results")
+    out = tmp_path / "results/report"
+    comparison.report([tmp_path / "results"], out)
+    (out / ".curves.new/x").mkdir(parents=True)  # a half-written archive
+    (out / ".curves.new/x/gsd.csv").write_bytes(files[0].read_bytes())
+    files[-1].unlink()  # a point dropped since: it must not come back from the archive
+    t = read_csv(comparison.report([tmp_path / "results"], out)[0])
+    assert len(t["method"]) == len(files) - 1
+    assert len(list((out / "curves").rglob("gsd.csv"))) == len(files) - 1
+
+
+def test_curves_that_cannot_name_their_own_archive_directory_are_refused(tmp_path):
+    a = _write(tmp_path / "a/gsd.csv", [1.0], [1.0], "settle", "x/../../escape", "final", 0.04, 0.12)
+    with pytest.raises(GranuflowError, match="cannot name a directory of the archive"):
+        comparison.report([a], tmp_path / "out")
+    assert not (tmp_path / "escape").exists() and not (tmp_path / "out").exists()
+    b = _write(tmp_path / "b/gsd.csv", [1.0], [1.0], "settle", "liggghts", "final", 0.04, 0.12)
+    c = _write(tmp_path / "c/gsd.csv", [2.0], [1.0], "settle", "backend=liggghts", "final", 0.04, 0.12)
+    with pytest.raises(GranuflowError, match="would share the archive's"):
+        comparison.report([b, c], tmp_path / "out")

@@ -25,7 +25,10 @@ def report(results: tuple[Path, ...], out: Path) -> None:
 
     from granuflow.io.tables import read_csv
 
-    table, figs = make_report(results, out)
+    notes: list[str] = []
+    table, figs = make_report(results, out, notes)
+    for note in notes:
+        click.echo(f"note: {note}", err=True)
     click.echo(f"{table}, {Path(out) / 'best_fit.csv'} and {len(figs)} figures in {out}")
     slipped = read_csv(table)["bed_follows_drum"] == "no"
     if slipped.any():

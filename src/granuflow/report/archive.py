@@ -10,6 +10,7 @@ runs, and the archive always holds exactly the curves of the last report written
 
 from __future__ import annotations
 
+import re
 import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -23,17 +24,25 @@ if TYPE_CHECKING:
 
 ARCHIVE = "curves"
 RUN_KEYS = ("config_hash", "granuflow", "liggghts", "np", "finished", "wall_seconds")
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._=+-]*")  # one path component, nothing that leaves the archive
 
 
 def curve_dir(c: "Curve") -> Path:
     """Where a curve goes in the archive: the results layout's frame / method_param / point."""
     param = c.value or c.param
     point = f"f{c.fill:g}_L{c.liquid:g}" + (f"_r{c.replicate}" if c.replicate else "")
-    return Path(c.frame) / f"{c.kind}_{param}" / point
+    parts = (c.frame, f"{c.kind}_{param}", point)
+    bad = [x for x in parts if not NAME.fullmatch(x)]
+    if bad:
+        raise GranuflowError(f"{c.path}: {bad[0]!r} (frame, method or param of its record) cannot name a "
+                             "directory of the archive: letters, digits and . _ = + - only")
+    return Path(*parts)
 
 
 def run_record(run) -> dict:
     """What the run behind a curve recorded on completion (versions, ranks, wall time), {} if it is gone."""
+    if not run:
+        return {}
     try:
         done = read_completion(run)
     except (TypeError, GranuflowError, OSError):
@@ -51,21 +60,36 @@ def archived_record(c: "Curve") -> dict:
                                      "run": run_record(c.record.get("run"))}}
 
 
-def write_archive(curves: list["Curve"], out: str | Path) -> Path:
-    """``out``/curves holding exactly these curves; built aside and swapped in, so that reading from
-    the old archive (an input of this report) and a failed write both leave a whole archive."""
-    out = Path(out)
-    final, build = out / ARCHIVE, out / f".{ARCHIVE}.new"
-    shutil.rmtree(build, ignore_errors=True)
+def layout(curves: list["Curve"]) -> dict[Path, "Curve"]:
+    """Each curve's directory in the archive; GranuflowError if one cannot be named or two would share one."""
+    where_of: dict = {}
     for c in curves:
-        where = build / curve_dir(c)
-        where.mkdir(parents=True, exist_ok=True)
-        (where / "gsd.csv").write_text(c.table)
-        write_json(where / "gsd.json", archived_record(c))
-    old = out / f".{ARCHIVE}.old"
+        first = where_of.setdefault(curve_dir(c), c)
+        if first is not c:
+            raise GranuflowError(f"{c.path} and {first.path} ({c.label} and {first.label}) would share the archive's "
+                                 f"{curve_dir(c)}; rename one's param")
+    return where_of
+
+
+def write_archive(where_of: dict[Path, "Curve"], out: str | Path) -> Path:
+    """``out``/curves holding exactly these curves (``layout``); built aside and swapped in, so that
+    reading from the old archive (an input of this report) and a failed write both leave a whole archive."""
+    out = Path(out)
+    final, build, old = out / ARCHIVE, out / f".{ARCHIVE}.new", out / f".{ARCHIVE}.old"
+    shutil.rmtree(build, ignore_errors=True)
+    for where, c in where_of.items():
+        (build / where).mkdir(parents=True, exist_ok=True)
+        (build / where / "gsd.csv").write_bytes(c.table)
+        write_json(build / where / "gsd.json", archived_record(c))
+    if old.exists() and not final.exists():  # an earlier swap died between its two renames
+        old.rename(final)
     shutil.rmtree(old, ignore_errors=True)
     if final.exists():
         final.rename(old)
-    build.rename(final)
+    try:
+        build.rename(final)
+    except OSError:
+        old.rename(final)
+        raise
     shutil.rmtree(old, ignore_errors=True)
     return final

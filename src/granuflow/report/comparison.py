@@ -21,7 +21,7 @@ import numpy as np
 from granuflow.analysis.gsd import GSD, distances, read_gsd_csv, shift_log
 from granuflow.errors import GranuflowError
 from granuflow.io.tables import write_csv
-from granuflow.report.archive import write_archive
+from granuflow.report.archive import ARCHIVE, layout, write_archive
 from granuflow.report.figures import plot_gsd
 from granuflow.rundir import read_completion, read_manifest
 
@@ -43,7 +43,17 @@ class Curve:
     replicate: int = 0  # sweep.replicates: another insertion of the same point (the run-to-run scatter)
     bed_follows_drum: str = ""  # "yes" / "no" for the granulate run behind the GSD, "" where unknown
     record: dict = field(default_factory=dict, compare=False, repr=False)  # gsd.json as read
-    table: str = field(default="", compare=False, repr=False)  # gsd.csv as read, byte for byte (the archive's copy)
+    table: bytes = field(default=b"", compare=False, repr=False)  # gsd.csv as read, byte for byte (the archive's copy)
+
+    @property
+    def key(self) -> tuple:
+        """What makes a curve one result: method, param, frame, point."""
+        return (self.method, self.param, self.frame, self.fill, self.liquid, self.replicate)
+
+    @property
+    def archived(self) -> bool:
+        """Read from a report's archive (its run may be gone)."""
+        return isinstance(self.record.get("archived"), dict)
 
     @property
     def value(self) -> str:
@@ -81,6 +91,9 @@ def read_curve(gsd_csv: str | Path) -> Curve:
     if missing:
         raise GranuflowError(f"{rec_path}: the record has no {', '.join(missing)}; only GSDs of granuflow runs "
                              "can be compared across a sweep")
+    for key in ("method", "param", "frame"):
+        if not isinstance(rec[key], str) or not rec[key]:
+            raise GranuflowError(f"{rec_path}: {key} = {rec[key]!r} is not a name; {redo}")
     point = rec["point"]
     if not isinstance(point, dict):
         raise GranuflowError(f"{rec_path}: point = {point!r} is not a mapping of fill and liquid; {redo}")
@@ -95,6 +108,8 @@ def read_curve(gsd_csv: str | Path) -> Curve:
         if point.get(key) is None:
             raise GranuflowError(f"{rec_path}: point has no {key}; {redo}")
     fill, liquid = number(point["fill"], "point.fill"), number(point["liquid"], "point.liquid")
+    if not (0 <= fill <= 1 and 0 <= liquid <= 1):
+        raise GranuflowError(f"{rec_path}: point fill = {fill!r}, liquid = {liquid!r} are not fractions in [0, 1]; {redo}")
     series = rec["sieve_series_mm"]
     if not isinstance(series, list):
         raise GranuflowError(f"{rec_path}: sieve_series_mm = {series!r} is not a list of apertures; {redo}")
@@ -109,7 +124,7 @@ def read_curve(gsd_csv: str | Path) -> Curve:
     return Curve(rec["method"], rec["param"], rec["frame"], fill, liquid, gsd,
                  number(rec["fine_diameter_mm"], "fine_diameter_mm"), series,
                  float("nan") if spanning is None else number(spanning, "spanning_mass_fraction"), str(gsd_csv),
-                 replicate, follows, rec, gsd_csv.read_text())
+                 replicate, follows, rec, gsd_csv.read_bytes())
 
 
 def bed_follows_drum(run) -> str:
@@ -132,31 +147,66 @@ def bed_follows_drum(run) -> str:
     return ""
 
 
-def collect(inputs) -> list[Curve]:
-    """The curves of the given gsd.csv files; a directory stands for every gsd.csv below it. The same
-    result found twice (a report's archive and the run it came from, say) is kept once if the two
-    agree: the same GSD from the same config; if they differ, GranuflowError naming both."""
+def collect(inputs, skip=(), notes: list | None = None) -> list[Curve]:
+    """The curves of the given gsd.csv files; a directory stands for every gsd.csv below it, except
+    below ``skip`` (a report's own archive, unless passed itself) and a half-written archive.
+
+    The same result found twice (a report's archive and the run it came from) is kept once: the copy
+    that still knows whether the drum turned the bed. A run's curve that differs from an archived one
+    replaces it (a point re-run), said in ``notes``; two runs' curves that differ are an error."""
+    skip = [Path(s).resolve() for s in skip]
     files = []
     for item in map(Path, inputs):
-        files += sorted(item.rglob("gsd.csv")) if item.is_dir() else [item]
+        if not item.is_dir():
+            files.append(item)
+            continue
+        here = item.resolve()
+        for f in sorted(item.rglob("gsd.csv")):
+            where = f.resolve()
+            if any(part.startswith(".curves.") for part in f.parts) or any(
+                    s != here and s in where.parents and s not in here.parents for s in skip):
+                continue
+            files.append(f)
     if not files:
         raise GranuflowError(f"no gsd.csv in {', '.join(map(str, inputs))}; run the sweep first (`snakemake`)")
     seen: dict = {}
     for c in map(read_curve, files):
-        key = (c.method, c.param, c.frame, c.fill, c.liquid, c.replicate)
+        key = c.key
         first = seen.setdefault(key, c)
-        if first is not c and not same_result(first, c):
+        if first is c:
+            continue
+        if same_result(first, c):
+            seen[key] = max((first, c), key=lambda x: (x.bed_follows_drum != "", not x.archived))
+        elif first.archived != c.archived:
+            new, old = (c, first) if first.archived else (first, c)
+            seen[key] = new
+            if notes is not None:
+                notes.append(f"{new.path} replaces the archived {old.path} ({new.label}, {new.frame}, "
+                             f"f = {new.fill:g}, L = {new.liquid:g}, replicate {new.replicate}; config "
+                             f"{old.record.get('config_hash')} -> {new.record.get('config_hash')})")
+        else:
             raise GranuflowError(f"{c.path} and {first.path} hold different results for the same curve ({c.label}, "
                                  f"{c.frame}, f = {c.fill:g}, L = {c.liquid:g}, replicate {c.replicate}; config "
-                                 f"{c.record.get('config_hash')} vs {first.record.get('config_hash')}); pass one of them")
-    return [seen[k] for k in sorted(seen)]  # an order of their own, not their paths': the same tables from anywhere
+                                 f"{c.record.get('config_hash')} vs {first.record.get('config_hash')}); "
+                                 "report one of them (delete or move the other)")
+    return [seen[k] for k in sorted(seen, key=sort_key)]  # an order of their own, not their paths'
+
+
+def sort_key(key: tuple) -> tuple:
+    """Curves in method, parameter (by value: gamma 2 before 10), frame, point order."""
+    method, param, *rest = key
+    value = param.split("=", 1)[-1]
+    try:
+        return (method, param.split("=", 1)[0] if "=" in param else "", 0, float(value), "", *rest)
+    except ValueError:
+        return (method, "", 1, 0.0, param, *rest)
 
 
 def same_result(a: Curve, b: Curve) -> bool:
-    """Two reads of one result: the same config and, to the last digit written, the same GSD."""
-    return (a.record.get("config_hash") == b.record.get("config_hash")
-            and np.array_equal(a.gsd.size_mm, b.gsd.size_mm)
-            and np.array_equal(a.gsd.cum_mass_fraction, b.gsd.cum_mass_fraction))
+    """Two reads of one result: the same record (where they were found aside) and, byte for byte, the same table."""
+    def bare(rec):
+        return {k: v for k, v in rec.items() if k != "archived"}
+    return bare(a.record) == bare(b.record) and a.table == b.table
 
 
 def summary(curves: list[Curve]) -> dict[str, np.ndarray]:
@@ -329,14 +379,16 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
     return made
 
 
-def report(inputs, out: Path) -> tuple[Path, list[Path]]:
+def report(inputs, out: Path, notes: list | None = None) -> tuple[Path, list[Path]]:
     """summary.csv, best_fit.csv (no rows where no point has sieving or settling), shifts.csv (the
     effect of f, of L and of the rotation against the replicate scatter) and the figures in ``out``
     from the given gsd.csv files (or directories), and every curve it read in ``out``/curves
     (report.archive): a later report can start from them once the runs are gone."""
-    curves = collect(inputs)
-    write_archive(curves, out)
+    curves = collect(inputs, skip=[Path(out) / ARCHIVE], notes=notes)
+    archive = layout(curves)  # before anything is written: a curve the archive cannot hold stops the report
     table = write_csv(Path(out) / "summary.csv", summary(curves))
     write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
     write_csv(Path(out) / "shifts.csv", shifts(curves))
-    return table, figures(curves, out)
+    made = figures(curves, out)
+    write_archive(archive, out)  # last: the archive is the curves of a report that was written
+    return table, made
