@@ -60,3 +60,15 @@ def test_replicates_are_their_own_runs_from_their_own_fill(tmp_path):
     everything = snakemake(tmp_path, config, "-n")
     assert "results/smoke/granules/final/cpm_0.01/f0.1_L0.12_r1/gsd.csv" in everything
     assert "results/smoke/granules/final/cpm_0.01/f0.1_L0.12/gsd.csv" in everything
+
+
+def test_claims_target_sieves_and_settles_only_the_claim_points(tmp_path):
+    config = tmp_path / "two_fills.yaml"
+    config.write_text(SMOKE.read_text().replace("fill_levels: [0.1]", "fill_levels: [0.08, 0.1]"))
+    out = snakemake(tmp_path, config, "-n", "-p", "claims")
+    for method in ("sieve", "settle"):
+        for point in ("f0.08_L0.12", "f0.1_L0.12", "f0.1_L0.3"):  # f at the lowest L, L at the highest f
+            assert f"results/smoke/{method}/{point}/gsd.csv" in out
+        assert f"results/smoke/{method}/f0.08_L0.3/gsd.csv" not in out
+    assert "results/smoke/granules/final/leiden_1/f0.08_L0.3/gsd.csv" in out  # network methods everywhere
+    assert "--out $(dirname results/smoke/claims/summary.csv)" in out

@@ -47,6 +47,19 @@ def method_params():
         ("cpm", f"{c:g}") for c in ANALYSIS["cpm_resolutions"]]
 
 
+def claim_points():
+    """The points where the study's claims compare the physical methods (claims 3, 4, 6): every fill
+    level at the lowest liquid content, every liquid content at the highest fill level."""
+    low, high = min(LIQUIDS, key=float), max(FILLS, key=float)
+    return sorted({(f, low) for f in FILLS} | {(high, q) for q in LIQUIDS}, key=lambda p: (float(p[0]), float(p[1])))
+
+
+def claim_gsds():
+    """What the claims need beyond the network methods (every point, every replicate): sieving and
+    settling at the claim points, first insertion only (the claims' minimum, docs/study.md)."""
+    return [f"{RESULTS}/{method}/f{f}_L{q}/gsd.csv" for method in ("sieve", "settle") for f, q in claim_points()]
+
+
 def network_gsds():
     return [f"{RESULTS}/granules/{frame}/{method}_{param}/f{fill}_L{liquid}{rep}/gsd.csv"
             for frame in ANALYSIS["frames"] for method, param in method_params()
