@@ -26,6 +26,7 @@ from granuflow import __version__
 from granuflow.engine import launch
 from granuflow.engine.logwatch import LogState, LogWatcher
 from granuflow.errors import DeckError, EngineError
+from granuflow.io.tables import machine
 from granuflow.rundir import (
     COMPLETE,
     FAILED,
@@ -283,7 +284,8 @@ def _record_piece(run_dir: Path, watcher: LogWatcher, started: str, t0: float, n
     try:
         add_piece(run_dir, {"started": started, "finished": now(), "np": np,
                             "wall_seconds": round(time.monotonic() - t0, 3), "from_step": first,
-                            "to_step": int(last["Step"]) if last and "Step" in last else None, "exit_code": code})
+                            "to_step": int(last["Step"]) if last and "Step" in last else None, "exit_code": code,
+                            "machine": machine()})
     except OSError as exc:
         log.warning("%s: could not record this piece's wall time in %s (%s)", run_dir, PIECES, exc)
 

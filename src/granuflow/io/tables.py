@@ -6,6 +6,7 @@ import csv
 import functools
 import importlib.metadata
 import json
+import os
 import platform
 import sys
 from datetime import datetime, timezone
@@ -187,6 +188,21 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
+@functools.lru_cache(maxsize=1)
+def machine() -> dict:
+    """The CPU and the numerical libraries a run ran on: a coupled (fluid) run is repeatable on one
+    machine but not across CPUs, whose OpenBLAS kernels round differently (docs/settling.md)."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "numpy": np.__version__, "scipy": _version("scipy")}
+
+
 def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results) -> dict:
     """What made an output: granuflow and library versions, input hashes, parameters, results.
     Versions come from the installed distributions: nothing is imported for them."""
@@ -195,6 +211,7 @@ def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
         "python": platform.python_version(),
+        "machine": machine(),
         "libraries": {"numpy": np.__version__, "scipy": _version("scipy"), "igraph": _version("igraph"),
                       "leidenalg": _version("leidenalg")},
         "inputs": {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in inputs.items() if p is not None},
