@@ -267,3 +267,20 @@ def test_curves_that_cannot_name_their_own_archive_directory_are_refused(tmp_pat
     c = _write(tmp_path / "c/gsd.csv", [2.0], [1.0], "settle", "backend=liggghts", "final", 0.04, 0.12)
     with pytest.raises(GranuflowError, match="would share the archive's"):
         comparison.report([b, c], tmp_path / "out")
+
+
+def test_a_run_wins_over_every_stale_archive_whatever_the_order(tmp_path):
+    files = _tree(tmp_path / "results")
+    comparison.report(files, tmp_path / "results/claims")  # an older report, left stale below
+    rerun = _write(files[1], [0.5, 1.5, 3.0], [0.3, 0.6, 1.0], "leiden", "gamma=1", "final", 0.04, 0.12,
+                   spanning=0.75)  # the point re-run in place
+    comparison.report([tmp_path / "results"], tmp_path / "results/report")  # claims/ is an archive: skipped
+    archives = [tmp_path / "results/claims/curves", tmp_path / "results/report/curves"]
+    for inputs in ([*archives, rerun], [rerun, *reversed(archives)]):
+        notes: list = []
+        t = read_csv(comparison.report(inputs, tmp_path / "out", notes)[0])
+        row = (t["method"] == "leiden") & (t["frame"] == "final") & (t["liquid"] == 0.12)
+        assert t["d10_mm"][row][0] == 0.5 and t["d50_mm"][row][0] == 1.5
+        assert len(notes) == 1 and "claims/curves" in notes[0]  # the stale archive, said; the fresh one agrees
+    with pytest.raises(GranuflowError, match="two archives disagree"):
+        comparison.collect(archives)

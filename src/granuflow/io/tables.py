@@ -188,19 +188,24 @@ def _version(dist: str) -> str:
         return "not installed"
 
 
-@functools.lru_cache(maxsize=1)
 def machine() -> dict:
     """The CPU and the numerical libraries a run ran on: a coupled (fluid) run is repeatable on one
-    machine but not across CPUs, whose OpenBLAS kernels round differently (docs/settling.md)."""
-    cpu = platform.processor() or platform.machine()
+    machine but not across CPUs, whose OpenBLAS kernels round differently (docs/settling.md). Never raises."""
+    return dict(_machine())
+
+
+@functools.lru_cache(maxsize=1)
+def _machine() -> tuple:
+    cpu = ""
     try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
+        for line in Path("/proc/cpuinfo").read_text(errors="replace").splitlines():
             if line.startswith("model name"):
                 cpu = line.split(":", 1)[1].strip()
                 break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "numpy": np.__version__, "scipy": _version("scipy")}
+    return (("cpu", cpu or platform.machine()), ("cores", os.cpu_count()), ("numpy", np.__version__),
+            ("scipy", _version("scipy")))
 
 
 def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results) -> dict:

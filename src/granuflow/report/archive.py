@@ -89,7 +89,8 @@ def write_archive(where_of: dict[Path, "Curve"], out: str | Path) -> Path:
     try:
         build.rename(final)
     except OSError:
-        old.rename(final)
+        if old.exists():
+            old.rename(final)
         raise
     shutil.rmtree(old, ignore_errors=True)
     return final

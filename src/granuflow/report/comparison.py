@@ -147,49 +147,56 @@ def bed_follows_drum(run) -> str:
     return ""
 
 
-def collect(inputs, skip=(), notes: list | None = None) -> list[Curve]:
+def collect(inputs, notes: list | None = None) -> list[Curve]:
     """The curves of the given gsd.csv files; a directory stands for every gsd.csv below it, except
-    below ``skip`` (a report's own archive, unless passed itself) and a half-written archive.
+    inside a report's archive (``is_archive``) unless that archive is passed itself, and a
+    half-written one.
 
-    The same result found twice (a report's archive and the run it came from) is kept once: the copy
-    that still knows whether the drum turned the bed. A run's curve that differs from an archived one
-    replaces it (a point re-run), said in ``notes``; two runs' curves that differ are an error."""
-    skip = [Path(s).resolve() for s in skip]
+    Every copy of a result is gathered before one is chosen. Runs' copies must agree; they win over
+    archived copies, a differing archived copy being said in ``notes`` (a point re-run). Without a
+    run's copy, the archived ones must agree. Among agreeing copies the one that still knows
+    whether the drum turned the bed is kept."""
     files = []
     for item in map(Path, inputs):
         if not item.is_dir():
             files.append(item)
             continue
-        here = item.resolve()
         for f in sorted(item.rglob("gsd.csv")):
-            where = f.resolve()
+            inner = f.relative_to(item).parents
             if any(part.startswith(".curves.") for part in f.parts) or any(
-                    s != here and s in where.parents and s not in here.parents for s in skip):
+                    is_archive(item / d) for d in inner if d != Path(".")):
                 continue
             files.append(f)
     if not files:
         raise GranuflowError(f"no gsd.csv in {', '.join(map(str, inputs))}; run the sweep first (`snakemake`)")
-    seen: dict = {}
+    copies: dict = {}
     for c in map(read_curve, files):
-        key = c.key
-        first = seen.setdefault(key, c)
-        if first is c:
-            continue
-        if same_result(first, c):
-            seen[key] = max((first, c), key=lambda x: (x.bed_follows_drum != "", not x.archived))
-        elif first.archived != c.archived:
-            new, old = (c, first) if first.archived else (first, c)
-            seen[key] = new
-            if notes is not None:
-                notes.append(f"{new.path} replaces the archived {old.path} ({new.label}, {new.frame}, "
-                             f"f = {new.fill:g}, L = {new.liquid:g}, replicate {new.replicate}; config "
-                             f"{old.record.get('config_hash')} -> {new.record.get('config_hash')})")
-        else:
-            raise GranuflowError(f"{c.path} and {first.path} hold different results for the same curve ({c.label}, "
-                                 f"{c.frame}, f = {c.fill:g}, L = {c.liquid:g}, replicate {c.replicate}; config "
-                                 f"{c.record.get('config_hash')} vs {first.record.get('config_hash')}); "
-                                 "report one of them (delete or move the other)")
-    return [seen[k] for k in sorted(seen, key=sort_key)]  # an order of their own, not their paths'
+        copies.setdefault(c.key, []).append(c)
+    chosen = {}
+    for key, found in copies.items():
+        runs = [c for c in found if not c.archived]
+        pool = runs or found
+        for c in pool[1:]:
+            if not same_result(pool[0], c):
+                raise GranuflowError(
+                    f"{c.path} and {pool[0].path} hold different results for the same curve ({c.label}, {c.frame}, "
+                    f"f = {c.fill:g}, L = {c.liquid:g}, replicate {c.replicate}; config "
+                    f"{c.record.get('config_hash')} vs {pool[0].record.get('config_hash')}); "
+                    + ("report one of them (delete or move the other)" if runs else
+                       "two archives disagree: pass one, or the run it came from"))
+        if runs and notes is not None:
+            notes += [f"{runs[0].path} replaces the archived {a.path} ({a.label}, {a.frame}, f = {a.fill:g}, "
+                      f"L = {a.liquid:g}, replicate {a.replicate}; config {a.record.get('config_hash')} -> "
+                      f"{runs[0].record.get('config_hash')})"
+                      for a in found if a.archived and not same_result(runs[0], a)]
+        agreeing = [c for c in found if same_result(pool[0], c)]
+        chosen[key] = max(agreeing, key=lambda x: (x.bed_follows_drum != "", not x.archived))
+    return [chosen[k] for k in sorted(chosen, key=sort_key)]  # an order of their own, not their paths'
+
+
+def is_archive(path: Path) -> bool:
+    """A report's archive of curves: ``curves/`` beside the report's summary.csv."""
+    return path.name == ARCHIVE and (path.parent / "summary.csv").exists()
 
 
 def sort_key(key: tuple) -> tuple:
@@ -204,8 +211,8 @@ def sort_key(key: tuple) -> tuple:
 
 def same_result(a: Curve, b: Curve) -> bool:
     """Two reads of one result: the same record (where they were found aside) and, byte for byte, the same table."""
-    def bare(rec):
-        return {k: v for k, v in rec.items() if k != "archived"}
+    def bare(rec):  # as text: a NaN in a record equals itself
+        return json.dumps({k: v for k, v in rec.items() if k != "archived"}, sort_keys=True)
     return bare(a.record) == bare(b.record) and a.table == b.table
 
 
@@ -384,7 +391,7 @@ def report(inputs, out: Path, notes: list | None = None) -> tuple[Path, list[Pat
     effect of f, of L and of the rotation against the replicate scatter) and the figures in ``out``
     from the given gsd.csv files (or directories), and every curve it read in ``out``/curves
     (report.archive): a later report can start from them once the runs are gone."""
-    curves = collect(inputs, skip=[Path(out) / ARCHIVE], notes=notes)
+    curves = collect(inputs, notes=notes)
     archive = layout(curves)  # before anything is written: a curve the archive cannot hold stops the report
     table = write_csv(Path(out) / "summary.csv", summary(curves))
     write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
