@@ -19,8 +19,9 @@ def report(results: tuple[Path, ...], out: Path) -> None:
     its record gsd.json: d10/d50/d90 and KS/W1 against sieving (of the same replicate), the Leiden /
     CPM resolution closest to sieving and to settling per point (best_fit.csv), plus GSD figures per
     sweep point (all methods), per method (effect of f and of L) and granulated vs control. Pass an
-    earlier report's OUT/curves with new results to extend it; a curve found in both is kept once if
-    they agree and refused if they differ."""
+    earlier report's OUT/curves with new results to extend it: a curve found in both is kept once, a
+    run's curve replaces a differing archived one (said as a note), two runs that differ are refused.
+    Archives inside a directory RESULTS (another report's curves/) are not read unless passed."""
     from granuflow.report.comparison import report as make_report
 
     from granuflow.io.tables import read_csv
