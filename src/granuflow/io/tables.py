@@ -216,7 +216,7 @@ def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
         "python": platform.python_version(),
-        "machine": machine(),
+        "machine": {k: v for k, v in machine().items() if k in ("cpu", "cores")},  # versions: "libraries"
         "libraries": {"numpy": np.__version__, "scipy": _version("scipy"), "igraph": _version("igraph"),
                       "leidenalg": _version("leidenalg")},
         "inputs": {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in inputs.items() if p is not None},
