@@ -3,7 +3,7 @@
 # lifter bars, 5 mm high and 3 mm wide, on the wall (docs/study/bed_motion.md: in the smooth drum the wet bed
 # rides on the wall as a solid lump and never tumbles; with these bars it is carried to ~85 deg and falls).
 # The bars turn with the mesh (drum.rotation moving_mesh); the fills have them too. Dumps every 0.1 s, to
-# follow the bed's motion (granuflow bed-motion RUN). Insertion 0 only for now; f = 4 and 8 %.
+# follow the bed's motion (granuflow bed-motion RUN). f = 4 and 8 %; two insertions (run first at f = 4 %).
 #   bash scripts/sweep.sh config/study-lifters.yaml --cores 2
 name: study-lifters
 seed: 20261213                 # every random choice derives from this
@@ -54,7 +54,7 @@ simulation:
 sweep:
   fill_levels: [0.04, 0.08]
   liquid_contents: [0.12, 0.30]
-  replicates: 1                # insertion 0 (the scatter: config/study-reduced.yaml's pairs)
+  replicates: 2                # two insertions per point: the scatter in the tumbling bed
 
 sieve:                         # DEM sieving (scene `sieve`), study section "Sieving"
   apertures: [8.0e-3, 5.656854249492381e-3, 4.0e-3, 2.8284271247461903e-3, 2.0e-3, 1.4142135623730951e-3, 1.0e-3, 5.0e-4]  # m, sqrt(2) series + 0.5 mm; pan added
