@@ -208,6 +208,11 @@ def test_smoke_granulate_state_end_to_end(tmp_path, smoke_study, granulate_run):
     rec = json.loads((tmp_path / "g.json").read_text())
     assert rec["point"] == {"fill": 0.1, "liquid": 0.12} and rec["sieve_series_mm"] == [0.0, 1.41, 2.0, 2.83, 4.0]
     assert rec["end_reason"] == record.end_reason
+    over_time = np.genfromtxt(tmp_path / "gsd_time.csv", delimiter=",", names=True)
+    assert np.all(np.diff(over_time["time_s"]) > 0) and over_time["time_s"][-1] == pytest.approx(record.end_time)
+    assert over_time["on_4mm"][0] > 0.9  # the bed starts on the top sieve
+    assert over_time["ks_to_final"][0] > 0.02 and over_time["ks_to_final"][-1] < 1e-4  # the last check is the end
+    assert np.allclose(over_time["counted_mass_fraction"], 1.0, atol=1e-4)
 
 
 def test_inertial_force_reproduces_the_moving_stack_relative_motion(tmp_path, smoke_raw):
@@ -273,3 +278,7 @@ def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw,
     assert levels.startswith("t ") and f"# resumed at t = {record.resumed_from_step * 1e-5:g}" in levels
     result = sieving.analyse(out)  # mass conserved, every particle on a level
     assert result.n_particles.sum() == read_state(out / "post/final.atoms").id.size
+    times, masses = sieving.level_history(out)  # the resumed run's checks replace the interrupted run's
+    checks = round(record.end_time / study["sieve"]["check_interval"])
+    assert len(times) == checks and np.all(np.diff(times) > 0)
+    assert np.allclose(masses.sum(axis=1), result.total, rtol=1e-4)

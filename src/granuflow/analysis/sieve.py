@@ -15,10 +15,15 @@ KS/W1 compare distributions, not rounding.
 
 The run's end (steady or time limit, and when) is its completion record's; the levels and
 masses are its manifest's: nothing here re-reads the log.
+
+The GSD over shaking time (gsd_time.csv) comes from the deck's level-mass checks (post/levels.txt):
+at every check, the GSD the run would give if it ended there, and its distance to the final one.
+The sieving GSD keeps moving while granules erode, so this says what a shorter `time_limit` costs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -125,6 +130,61 @@ def analyse(run_dir: str | Path) -> SieveResult:
                        np.array(rows["f"]), np.array(rows["s"]), done.end_reason, float(done.end_time),
                        list(info["apertures_skipped_mm"]), manifest.fine_diameter * 1e3, manifest.sieve_series_mm,
                        info["shaking"]["mode"], record)
+
+
+LEVELS_FILE = "post/levels.txt"
+_RESUMED = "# resumed at t ="
+
+
+def level_history(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Check times [s] and the mass on each level then [kg] (columns in the manifest's level order,
+    top plate first) from the deck's post/levels.txt. After a resume the resumed run's lines replace
+    the interrupted run's from the restart's time on."""
+    run_dir = Path(run_dir)
+    path = run_dir / LEVELS_FILE
+    ids = [lev["id"] for lev in read_manifest(run_dir).info["levels"]]
+    rows: dict[float, list[float]] = {}
+    header = None
+    for n, line in enumerate(path.read_text().splitlines(), 1):
+        if line.startswith(_RESUMED):
+            t0 = float(line[len(_RESUMED):])
+            rows = {t: m for t, m in rows.items() if t <= t0 * (1 + 1e-9)}
+        elif line.startswith("t "):
+            header = line.split()[1:]
+        elif line.strip() and not line.startswith("#"):
+            if header is None:
+                raise DeckError(f"{path}:{n}: a level check before the header line")
+            values = [float(v) for v in line.split()]
+            if len(values) != len(header) + 1:
+                raise DeckError(f"{path}:{n}: {len(values) - 1} level masses for {len(header)} levels")
+            rows[values[0]] = values[1:]
+    if header is None or sorted(header) != sorted(ids):
+        raise DeckError(f"{path}: levels {header} are not the manifest's {ids}; re-render the run")
+    order = [header.index(i) for i in ids]
+    times = np.array(sorted(rows))
+    return times, np.array([[rows[t][k] for k in order] for t in times]).reshape(len(times), len(ids))
+
+
+def time_columns(result: SieveResult, times: np.ndarray, masses: np.ndarray) -> dict[str, np.ndarray]:
+    """gsd_time.csv: at each check the GSD's quantiles, its KS and W1 (ln size, on the sieve series) to
+    the final GSD, the mass on each level, and the share of the mass inside the levels (the rest is in
+    flight above the top level)."""
+    final = result.gsd()
+    cols: dict[str, list] = {k: [] for k in ("time_s", "counted_mass_fraction", "d10_mm", "d50_mm", "d90_mm",
+                                            "ks_to_final", "w1_log_to_final")}
+    names = ["on_pan" if a == 0 else f"on_{a:.3g}mm" for a in result.aperture_mm]
+    cols.update({k: [] for k in names})
+    for t, m in zip(times, masses):
+        g = dataclasses.replace(result, mass=np.asarray(m, float)).gsd()
+        d = gsdmod.distances(g, final, grid=result.sieve_series_mm)
+        for k, v in (("time_s", t), ("counted_mass_fraction", m.sum() / result.total), *g.quantiles().items(),
+                     ("ks_to_final", d["ks"]), ("w1_log_to_final", d["w1_log"]), *zip(names, m / m.sum())):
+            cols[k].append(v)
+    return {k: np.array(v, float) for k, v in cols.items()}
+
+
+def write_time_csv(path: str | Path, result: SieveResult) -> Path:
+    return write_csv(path, time_columns(result, *level_history(result.record["run"])))
 
 
 def write_gsd_csv(path: str | Path, result: SieveResult, param: str | None = None) -> Path:

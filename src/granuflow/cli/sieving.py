@@ -18,9 +18,13 @@ from granuflow.cli.analysis import bench
               help="Per-level table (aperture_mm, mass, particle counts). Default: beside --out as levels.csv.")
 @click.option("--plot", "plot_path", type=click.Path(path_type=Path), default=None,
               help="Plot of the level masses and the GSD. Default: beside --out as gsd.png.")
+@click.option("--over-time", type=click.Path(path_type=Path), default=None,
+              help="The GSD at every level check, and its distance to the final GSD. Default: beside --out as gsd_time.csv.")
 @click.option("--param", default=None, help="gsd.csv `param` column. Default: the shaking mode.")
-def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path | None, param: str | None) -> None:
-    """GSD of a finished sieve run DIR: the mass retained on each sieve (gsd.csv + its record gsd.json)."""
+def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path | None, over_time: Path | None,
+          param: str | None) -> None:
+    """GSD of a finished sieve run DIR: the mass retained on each sieve (gsd.csv + its record gsd.json),
+    the levels (levels.csv) and the GSD over shaking time (gsd_time.csv)."""
     from granuflow.analysis import sieve as sieving
 
     result = sieving.analyse(run_dir)
@@ -28,6 +32,7 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
     sieving.write_gsd_csv(out, result, param)
     sieving.write_levels_csv(levels or out.with_name("levels.csv"), result)
     sieving.plot(plot_path or out.with_name("gsd.png"), result)
+    sieving.write_time_csv(over_time or out.with_name("gsd_time.csv"), result)
     g = result.gsd()
     q = g.quantiles()
     click.echo(f"{run_dir}: {result.end_reason} at t = {result.end_time:.3g} s; "
