@@ -146,4 +146,5 @@ def test_force_reruns_from_scratch(smoke_study, tmp_path):
     assert again.resumed_from_step == 0 and again.finished >= first.finished
     assert [p["from_step"] for p in read_pieces(deck)] == [0]  # a fresh start forgets the earlier run's pieces
     assert read_pieces(deck)[0]["machine"]["cpu"] and read_pieces(deck)[0]["machine"]["numpy"]  # where it ran
+    assert "blas" in read_pieces(deck)[0]["machine"]["blas"].lower()  # the kernels OpenBLAS chose for this CPU
     shutil.rmtree(deck)

@@ -205,7 +205,21 @@ def _machine() -> tuple:
     except OSError:
         pass
     return (("cpu", cpu or platform.machine()), ("cores", os.cpu_count()), ("numpy", np.__version__),
-            ("scipy", _version("scipy")))
+            ("scipy", _version("scipy")), ("blas", _blas()))
+
+
+def _blas() -> str:
+    """The BLAS kernels numpy and scipy run, as loaded: OpenBLAS picks them per CPU at run time
+    ('Haswell', 'SkylakeX', ...), which is what makes a coupled run differ across machines."""
+    try:
+        import scipy.linalg  # noqa: F401  (loads scipy's own OpenBLAS)
+        from threadpoolctl import threadpool_info
+
+        libs = [i for i in threadpool_info() if i.get("user_api") == "blas"]
+    except Exception:  # provenance never fails a run
+        return ""
+    return "; ".join(f"{i.get('internal_api')} {i.get('version')} {i.get('architecture')} ({Path(i.get('filepath', '')).name})"
+                     for i in libs)
 
 
 def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results) -> dict:
@@ -216,7 +230,7 @@ def provenance(inputs: dict[str, str | Path | None], parameters: dict, **results
         "created": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "command": " ".join(sys.argv),
         "python": platform.python_version(),
-        "machine": {k: v for k, v in machine().items() if k in ("cpu", "cores")},  # versions: "libraries"
+        "machine": {k: v for k, v in machine().items() if k in ("cpu", "cores", "blas")},  # versions: "libraries"
         "libraries": {"numpy": np.__version__, "scipy": _version("scipy"), "igraph": _version("igraph"),
                       "leidenalg": _version("leidenalg")},
         "inputs": {k: {"path": str(p), "sha256": file_sha256(p)} for k, p in inputs.items() if p is not None},
