@@ -271,6 +271,13 @@ def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw,
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=60)
     assert (out / "run.failed.json").exists() and not (out / "post/final.atoms").exists()
+    with pytest.raises(DeckError, match="has not completed"):
+        sieving.analyse(out)  # no gsd.csv from an unfinished run ...
+    assert main(["sieve", str(out), "--progress", "--out", str(tmp_path / "so_far.csv")]) == 0  # ... only its progress
+    so_far = np.genfromtxt(tmp_path / "so_far.csv", delimiter=",", names=True)
+    assert len(so_far) >= 2 and 0 < so_far["time_s"][-1] < 0.1 and np.all(np.diff(so_far["time_s"]) > 0)
+    assert so_far["ks_to_latest"][-1] == 0 and so_far["on_4mm"][0] > 0.9
+    assert not (tmp_path / "gsd.csv").exists() and not (out / "post/gsd.csv").exists()
     record = run(out)
     assert record.resumed_from_step >= 4000 and record.resumed_from_step % 2000 == 0
     assert record.end_reason in ("steady", "time_limit") and (record.end_reason == "steady" or record.steps == 10000)

@@ -19,6 +19,8 @@ masses are its manifest's: nothing here re-reads the log.
 The GSD over shaking time (gsd_time.csv) comes from the deck's level-mass checks (post/levels.txt):
 at every check, the GSD the run would give if it ended there, and its distance to the final one.
 The sieving GSD keeps moving while granules erode, so this says what a shorter `time_limit` costs.
+A run that has not finished (running, or cut off between restarts) has only those checks: `progress`
+gives its GSD at each of them against the latest, never a gsd.csv.
 """
 
 from __future__ import annotations
@@ -94,11 +96,16 @@ def series_size(size_mm: np.ndarray, series_mm, rtol: float = 5e-3) -> np.ndarra
     return out
 
 
-def analyse(run_dir: str | Path) -> SieveResult:
-    run_dir = Path(run_dir)
+def _sieve_manifest(run_dir: Path):
     manifest = read_manifest(run_dir)
     if manifest.scene != "sieve":
         raise DeckError(f"{run_dir} is a '{manifest.scene}' run; `granuflow sieve` needs a sieve run")
+    return manifest
+
+
+def analyse(run_dir: str | Path) -> SieveResult:
+    run_dir = Path(run_dir)
+    manifest = _sieve_manifest(run_dir)
     done = read_completion(run_dir)
     if done.end_reason is None:
         raise EngineError(f"{run_dir}: the completion record has no end reason: the sieve run did not finish; "
@@ -165,22 +172,47 @@ def level_history(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return times, np.array([[rows[t][k] for k in order] for t in times]).reshape(len(times), len(ids))
 
 
-def time_columns(result: SieveResult, times: np.ndarray, masses: np.ndarray) -> dict[str, np.ndarray]:
+def time_columns(result: SieveResult, times: np.ndarray, masses: np.ndarray, *, reference: str = "final",
+                 total: float | None = None) -> dict[str, np.ndarray]:
     """gsd_time.csv: at each check the GSD's quantiles, its KS and W1 (ln size, on the sieve series) to
-    the final GSD, the mass on each level, and the share of the mass inside the levels (the rest is in
-    flight above the top level)."""
+    ``result``'s GSD (the final one, or the latest check's: ``reference`` names it), the mass on each
+    level, and the share of the mass inside the levels (the rest is in flight above the top level)."""
     final = result.gsd()
+    total = result.total if total is None else total
+    ks, w1 = f"ks_to_{reference}", f"w1_log_to_{reference}"
     cols: dict[str, list] = {k: [] for k in ("time_s", "counted_mass_fraction", "d10_mm", "d50_mm", "d90_mm",
-                                            "ks_to_final", "w1_log_to_final")}
+                                            ks, w1)}
     names = ["on_pan" if a == 0 else f"on_{a:.3g}mm" for a in result.aperture_mm]
     cols.update({k: [] for k in names})
     for t, m in zip(times, masses):
         g = dataclasses.replace(result, mass=np.asarray(m, float)).gsd()
         d = gsdmod.distances(g, final, grid=result.sieve_series_mm)
-        for k, v in (("time_s", t), ("counted_mass_fraction", m.sum() / result.total), *g.quantiles().items(),
-                     ("ks_to_final", d["ks"]), ("w1_log_to_final", d["w1_log"]), *zip(names, m / m.sum())):
+        for k, v in (("time_s", t), ("counted_mass_fraction", m.sum() / total), *g.quantiles().items(),
+                     (ks, d["ks"]), (w1, d["w1_log"]), *zip(names, m / m.sum())):
             cols[k].append(v)
     return {k: np.array(v, float) for k, v in cols.items()}
+
+
+def progress(run_dir: str | Path) -> tuple[SieveResult, dict[str, np.ndarray]]:
+    """A sieve run that has not finished: its latest level check as a result (end_reason
+    "unfinished"; level masses only, no particle counts) and the GSD at every check so far against it."""
+    run_dir = Path(run_dir)
+    manifest = _sieve_manifest(run_dir)
+    if not (run_dir / LEVELS_FILE).exists():
+        raise DeckError(f"{run_dir}: no {LEVELS_FILE}: the run has not reached its first level check "
+                        "(or was interrupted before its first restart file, which drops it)")
+    times, masses = level_history(run_dir)
+    if not len(times):
+        raise DeckError(f"{run_dir}: {LEVELS_FILE} has no level check yet")
+    info, n = manifest.info, len(masses[-1])
+    none = np.zeros(n, int)
+    latest = SieveResult(np.array([lev["aperture"] * 1e3 for lev in info["levels"]]),
+                         np.array([lev["z_plate"] for lev in info["levels"]]), np.asarray(masses[-1], float),
+                         none, none, none, "unfinished", float(times[-1]), list(info["apertures_skipped_mm"]),
+                         manifest.fine_diameter * 1e3, manifest.sieve_series_mm, info["shaking"]["mode"],
+                         {"run": str(run_dir), "scene": "sieve", "point": manifest.point.to_json(),
+                          "config_hash": manifest.config.hash, "end_reason": "unfinished"})
+    return latest, time_columns(latest, times, masses, reference="latest", total=info["total_mass"])
 
 
 def write_time_csv(path: str | Path, result: SieveResult) -> Path:

@@ -21,12 +21,24 @@ from granuflow.cli.analysis import bench
 @click.option("--over-time", type=click.Path(path_type=Path), default=None,
               help="The GSD at every level check, and its distance to the final GSD. Default: beside --out as gsd_time.csv.")
 @click.option("--param", default=None, help="gsd.csv `param` column. Default: the shaking mode.")
+@click.option("--progress", is_flag=True,
+              help="A run that has not finished: only the GSD at each level check so far, against the latest "
+                   "(--out, default DIR/sieve_progress.csv); no gsd.csv.")
 def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path | None, over_time: Path | None,
-          param: str | None) -> None:
+          param: str | None, progress: bool) -> None:
     """GSD of a finished sieve run DIR: the mass retained on each sieve (gsd.csv + its record gsd.json),
     the levels (levels.csv) and the GSD over shaking time (gsd_time.csv)."""
     from granuflow.analysis import sieve as sieving
+    from granuflow.io.tables import write_csv
 
+    if progress:
+        latest, columns = sieving.progress(run_dir)
+        out = write_csv(out or run_dir / "sieve_progress.csv", columns)
+        q = latest.gsd().quantiles()
+        click.echo(f"{run_dir}: NOT FINISHED, {len(columns['time_s'])} level checks to t = {latest.end_time:.3g} s "
+                   f"({columns['counted_mass_fraction'][-1]:.4f} of the mass on the levels); at the latest: "
+                   f"d10 {q['d10_mm']:.3g} mm, d50 {q['d50_mm']:.3g} mm, d90 {q['d90_mm']:.3g} mm -> {out}")
+        return
     result = sieving.analyse(run_dir)
     out = out or run_dir / "post" / "gsd.csv"
     sieving.write_gsd_csv(out, result, param)
