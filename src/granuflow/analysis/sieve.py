@@ -113,13 +113,11 @@ def analyse(run_dir: str | Path) -> SieveResult:
     info = manifest.info
     state = read_state(run_dir / manifest.run.frames["final"]["atoms"])
     z = state.x[:, 2]
-    rows = {k: [] for k in ("a", "zp", "m", "n", "f", "s")}
+    rows = {k: [] for k in ("m", "n", "f", "s")}
     seen = np.zeros(len(state), bool)
     for lev in info["levels"]:
         inside = (z >= lev["zlo"]) & (z < lev["zhi"])
         seen |= inside
-        rows["a"].append(lev["aperture"] * 1e3)
-        rows["zp"].append(lev["z_plate"])
         rows["m"].append(float(state.mass[inside].sum()))
         rows["n"].append(int(inside.sum()))
         rows["f"].append(int((inside & (state.type == manifest.fine_type)).sum()))
@@ -129,14 +127,21 @@ def analyse(run_dir: str | Path) -> SieveResult:
         raise EngineError(f"{run_dir}: mass not conserved ({state.mass.sum():.6g} kg in levels vs "
                           f"{total:.6g} kg placed; {len(state)} of {placed} particles, {int((~seen).sum())} outside every "
                           "level); check the lid and the log")
-    record = {"run": str(run_dir), "scene": "sieve", "point": manifest.point.to_json(),
-              "frame": "final", "config_hash": manifest.config.hash,
-              "sieve_series_mm": list(manifest.sieve_series_mm), "end_reason": done.end_reason,
-              "end_time_s": done.end_time, "apertures_skipped_mm": info["apertures_skipped_mm"]}
-    return SieveResult(np.array(rows["a"]), np.array(rows["zp"]), np.array(rows["m"]), np.array(rows["n"]),
-                       np.array(rows["f"]), np.array(rows["s"]), done.end_reason, float(done.end_time),
-                       list(info["apertures_skipped_mm"]), manifest.fine_diameter * 1e3, manifest.sieve_series_mm,
-                       info["shaking"]["mode"], record)
+    return _result(run_dir, manifest, np.array(rows["m"]), (np.array(rows["n"]), np.array(rows["f"]),
+                   np.array(rows["s"])), done.end_reason, done.end_time, frame="final")
+
+
+def _result(run_dir: Path, manifest, mass: np.ndarray, counts, end_reason: str, end_time: float,
+            **record) -> SieveResult:
+    """A SieveResult on the manifest's levels (top plate first) with its record."""
+    info = manifest.info
+    record = {"run": str(run_dir), "scene": "sieve", "point": manifest.point.to_json(), **record,
+              "config_hash": manifest.config.hash, "sieve_series_mm": list(manifest.sieve_series_mm),
+              "end_reason": end_reason, "end_time_s": end_time, "apertures_skipped_mm": info["apertures_skipped_mm"]}
+    return SieveResult(np.array([lev["aperture"] * 1e3 for lev in info["levels"]]),
+                       np.array([lev["z_plate"] for lev in info["levels"]]), np.asarray(mass, float), *counts,
+                       end_reason, float(end_time), list(info["apertures_skipped_mm"]), manifest.fine_diameter * 1e3,
+                       manifest.sieve_series_mm, info["shaking"]["mode"], record)
 
 
 LEVELS_FILE = "post/levels.txt"
@@ -204,15 +209,9 @@ def progress(run_dir: str | Path) -> tuple[SieveResult, dict[str, np.ndarray]]:
     times, masses = level_history(run_dir)
     if not len(times):
         raise DeckError(f"{run_dir}: {LEVELS_FILE} has no level check yet")
-    info, n = manifest.info, len(masses[-1])
-    none = np.zeros(n, int)
-    latest = SieveResult(np.array([lev["aperture"] * 1e3 for lev in info["levels"]]),
-                         np.array([lev["z_plate"] for lev in info["levels"]]), np.asarray(masses[-1], float),
-                         none, none, none, "unfinished", float(times[-1]), list(info["apertures_skipped_mm"]),
-                         manifest.fine_diameter * 1e3, manifest.sieve_series_mm, info["shaking"]["mode"],
-                         {"run": str(run_dir), "scene": "sieve", "point": manifest.point.to_json(),
-                          "config_hash": manifest.config.hash, "end_reason": "unfinished"})
-    return latest, time_columns(latest, times, masses, reference="latest", total=info["total_mass"])
+    none = np.zeros(len(masses[-1]), int)
+    latest = _result(run_dir, manifest, masses[-1], (none, none, none), "unfinished", times[-1], frame="latest check")
+    return latest, time_columns(latest, times, masses, reference="latest", total=manifest.info["total_mass"])
 
 
 def write_time_csv(path: str | Path, result: SieveResult) -> Path:
