@@ -243,6 +243,30 @@ def test_a_state_without_type_1_is_refused_before_liggghts(tmp_path, smoke_raw):
                    period=T)
 
 
+def _compare_progress_tables(table: Path, tmp_path: Path) -> None:
+    """`granuflow sieve-compare` on a real progress table: against itself no shift; against a copy with every
+    level's mass on the pan (finer) a negative shift at every check; a table without its record is refused."""
+    assert main(["sieve-compare", str(table), str(table), "--out", str(tmp_path / "same.csv")]) == 0
+    same = np.genfromtxt(tmp_path / "same.csv", delimiter=",", names=True)
+    assert len(same) >= 2 and np.all(same["shift_log_b_vs_a"] == 0) and np.all(same["ks"] == 0)
+    rows = table.read_text().splitlines()
+    header = rows[0].split(",")
+    on = [k for k, name in enumerate(header) if name.startswith("on_")]
+    fine = [header]
+    for line in rows[1:]:
+        v = line.split(",")
+        fine.append([("1" if header[k] == "on_pan" else "0") if k in on else x for k, x in enumerate(v)])
+    finer = tmp_path / "finer.csv"
+    finer.write_text("\n".join(",".join(r) for r in fine) + "\n")
+    shutil.copy(table.with_suffix(".json"), finer.with_suffix(".json"))
+    assert main(["sieve-compare", str(table), str(finer), "--out", str(tmp_path / "vs_finer.csv")]) == 0
+    vs = np.genfromtxt(tmp_path / "vs_finer.csv", delimiter=",", names=True)
+    assert len(vs) == len(same) and np.all(vs["shift_log_b_vs_a"] < 0) and np.all(vs["d50_b_mm"] < vs["d50_a_mm"])
+    finer.with_suffix(".json").unlink()
+    with pytest.raises(DeckError, match="no record finer.json"):
+        sieving.read_progress(finer)
+
+
 @pytest.mark.engine
 def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw, granulate_run):
     """Long sieves run in pieces: killed after a restart file, run again, it carries on from it (the
@@ -278,6 +302,8 @@ def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw,
     assert len(so_far) >= 2 and 0 < so_far["time_s"][-1] < 0.1 and np.all(np.diff(so_far["time_s"]) > 0)
     assert so_far["ks_to_latest"][-1] == 0 and so_far["on_4mm"][0] > 0.9
     assert not (tmp_path / "gsd.csv").exists() and not (out / "post/gsd.csv").exists()
+    assert json.loads((tmp_path / "so_far.json").read_text())["finished"] is False
+    _compare_progress_tables(tmp_path / "so_far.csv", tmp_path)
     record = run(out)
     assert record.resumed_from_step >= 4000 and record.resumed_from_step % 2000 == 0
     assert record.end_reason in ("steady", "time_limit") and (record.end_reason == "steady" or record.steps == 10000)

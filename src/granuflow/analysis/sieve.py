@@ -26,6 +26,7 @@ gives its GSD at each of them against the latest, never a gsd.csv.
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,7 +36,7 @@ import numpy as np
 from granuflow.analysis import gsd as gsdmod
 from granuflow.errors import DeckError, EngineError
 from granuflow.io.dump import read_state
-from granuflow.io.tables import write_csv
+from granuflow.io.tables import read_csv, write_csv
 from granuflow.rundir import read_completion, read_manifest
 
 LEVEL_COLUMNS = ("aperture_mm", "z_plate", "mass", "mass_fraction", "n_particles", "n_fines", "n_seeds")
@@ -65,24 +66,30 @@ class SieveResult:
         return float(self.mass.sum())
 
     def gsd(self) -> gsdmod.GSD:
-        order = np.argsort(self.aperture_mm)  # pan, finest ... coarsest
-        a = self.aperture_mm[order]
-        passed = np.cumsum(self.mass[order]) / self.total  # through plate k = levels below it
-        sizes = [0.0] + list(a[1:])
-        cum = [0.0] + list(passed[:-1])
-        if cum[-1] < 1.0 - 1e-12:
-            above = [s for s in self.skipped_mm if s > a[-1]]
-            sizes.append(min(above) if above else math.inf)
-            cum.append(1.0)
-        cum = np.minimum(np.maximum.accumulate(np.array(cum)), 1.0)
-        cum[-1] = 1.0 if cum[-1] > 1.0 - 1e-12 else cum[-1]
-        return gsdmod.GSD(series_size(np.array(sizes), self.sieve_series_mm), cum)
+        return level_gsd(self.aperture_mm, self.mass, self.skipped_mm, self.sieve_series_mm)
 
     def level_rows(self) -> list[dict]:
         return [{"aperture_mm": a, "z_plate": z, "mass": m, "mass_fraction": m / self.total,
                  "n_particles": int(n), "n_fines": int(f), "n_seeds": int(s)}
                 for a, z, m, n, f, s in zip(self.aperture_mm, self.z_plate, self.mass, self.n_particles,
                                             self.n_fines, self.n_seeds)]
+
+
+def level_gsd(aperture_mm, mass, skipped_mm, series_mm) -> gsdmod.GSD:
+    """The sieving GSD of the mass on each level (aperture 0 = the pan; any order)."""
+    aperture_mm, mass = np.asarray(aperture_mm, float), np.asarray(mass, float)
+    order = np.argsort(aperture_mm)  # pan, finest ... coarsest
+    a = aperture_mm[order]
+    passed = np.cumsum(mass[order]) / mass.sum()  # through plate k = levels below it
+    sizes = [0.0] + list(a[1:])
+    cum = [0.0] + list(passed[:-1])
+    if cum[-1] < 1.0 - 1e-12:
+        above = [s for s in skipped_mm if s > a[-1]]
+        sizes.append(min(above) if above else math.inf)
+        cum.append(1.0)
+    cum = np.minimum(np.maximum.accumulate(np.array(cum)), 1.0)
+    cum[-1] = 1.0 if cum[-1] > 1.0 - 1e-12 else cum[-1]
+    return gsdmod.GSD(series_size(np.array(sizes), series_mm), cum)
 
 
 def series_size(size_mm: np.ndarray, series_mm, rtol: float = 5e-3) -> np.ndarray:
@@ -177,6 +184,11 @@ def level_history(run_dir: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return times, np.array([[rows[t][k] for k in order] for t in times]).reshape(len(times), len(ids))
 
 
+def level_column(aperture_mm: float) -> str:
+    """The over-time tables' column for the share on a level."""
+    return "on_pan" if aperture_mm == 0 else f"on_{aperture_mm:.3g}mm"
+
+
 def time_columns(result: SieveResult, times: np.ndarray, masses: np.ndarray, *, reference: str = "final",
                  total: float | None = None) -> dict[str, np.ndarray]:
     """gsd_time.csv: at each check the GSD's quantiles, its KS and W1 (ln size, on the sieve series) to
@@ -187,7 +199,7 @@ def time_columns(result: SieveResult, times: np.ndarray, masses: np.ndarray, *, 
     ks, w1 = f"ks_to_{reference}", f"w1_log_to_{reference}"
     cols: dict[str, list] = {k: [] for k in ("time_s", "counted_mass_fraction", "d10_mm", "d50_mm", "d90_mm",
                                             ks, w1)}
-    names = ["on_pan" if a == 0 else f"on_{a:.3g}mm" for a in result.aperture_mm]
+    names = [level_column(a) for a in result.aperture_mm]
     cols.update({k: [] for k in names})
     for t, m in zip(times, masses):
         g = dataclasses.replace(result, mass=np.asarray(m, float)).gsd()
@@ -212,6 +224,76 @@ def progress(run_dir: str | Path) -> tuple[SieveResult, dict[str, np.ndarray]]:
     none = np.zeros(len(masses[-1]), int)
     latest = _result(run_dir, manifest, masses[-1], (none, none, none), "unfinished", times[-1], frame="latest check")
     return latest, time_columns(latest, times, masses, reference="latest", total=manifest.info["total_mass"])
+
+
+#: What a progress table's record (sieve_progress.json) must hold to rebuild its GSDs.
+PROGRESS_KEYS = ("level_apertures_mm", "apertures_skipped_mm", "sieve_series_mm", "point")
+
+
+def progress_record(latest: SieveResult) -> dict:
+    """The record written beside a progress table: the run's, marked unfinished, with the level apertures
+    in the table's column order (so the table can be compared without its deck)."""
+    return {"what": f"NOT FINISHED: the level checks of a DEM sieve up to t = {latest.end_time:.6g} s; "
+                    "no gsd.csv exists for it", "finished": False, **latest.record,
+            "level_apertures_mm": latest.aperture_mm.tolist()}
+
+
+@dataclass
+class Progress:
+    """A progress table read back: check times, the share of the levelled mass on each level, its record."""
+
+    time_s: np.ndarray
+    shares: np.ndarray  # (checks, levels), columns as record["level_apertures_mm"]
+    record: dict
+    path: Path
+
+    def gsd(self, k: int) -> gsdmod.GSD:
+        r = self.record
+        return level_gsd(r["level_apertures_mm"], self.shares[k], r["apertures_skipped_mm"], r["sieve_series_mm"])
+
+
+def read_progress(csv_path: str | Path) -> Progress:
+    """sieve_progress.csv and the record beside it (same name, .json)."""
+    csv_path = Path(csv_path)
+    rec_path = csv_path.with_suffix(".json")
+    if not rec_path.exists():
+        raise DeckError(f"{csv_path}: no record {rec_path.name} beside it (`granuflow sieve DIR --progress` writes both)")
+    record = json.loads(rec_path.read_text())
+    missing = [k for k in PROGRESS_KEYS if k not in record]
+    if missing:
+        raise DeckError(f"{rec_path}: missing {', '.join(missing)}: cannot rebuild the GSDs of {csv_path.name}")
+    cols = read_csv(csv_path)
+    names = [level_column(a) for a in record["level_apertures_mm"]]
+    absent = [n for n in names if n not in cols]
+    if absent:
+        raise DeckError(f"{csv_path}: no column {', '.join(absent)} for the record's level apertures")
+    return Progress(np.asarray(cols["time_s"], float), np.column_stack([cols[n] for n in names]).astype(float),
+                    record, csv_path)
+
+
+def compare_progress(a: Progress, b: Progress, rtol: float = 1e-6) -> dict[str, np.ndarray]:
+    """Two sieves at the same shaking times (the checks both have): d50 of each and b against a, the signed
+    shift on ln size (> 0: b coarser), KS and W1, on the sieve series both share."""
+    grid = sorted(set(a.record["sieve_series_mm"]) & set(b.record["sieve_series_mm"]))
+    if not grid:
+        raise DeckError(f"{a.path} and {b.path} share no sieve aperture")
+    ka, kb = [], []
+    for i, t in enumerate(a.time_s):
+        j = np.flatnonzero(np.isclose(b.time_s, t, rtol=rtol, atol=0.0))
+        if len(j):
+            ka.append(i)
+            kb.append(int(j[0]))
+    if not ka:
+        raise DeckError(f"{a.path} and {b.path} have no check time in common")
+    cols: dict[str, list] = {k: [] for k in ("time_s", "d50_a_mm", "d50_b_mm", "shift_log_b_vs_a", "ks", "w1_log")}
+    for i, j in zip(ka, kb):
+        ga, gb = a.gsd(i), b.gsd(j)
+        d = gsdmod.distances(ga, gb, grid=grid)
+        for k, v in (("time_s", a.time_s[i]), ("d50_a_mm", ga.quantile(0.5)), ("d50_b_mm", gb.quantile(0.5)),
+                     ("shift_log_b_vs_a", gsdmod.shift_log(ga, gb, grid=grid)), ("ks", d["ks"]),
+                     ("w1_log", d["w1_log"])):
+            cols[k].append(v)
+    return {k: np.array(v, float) for k, v in cols.items()}
 
 
 def write_time_csv(path: str | Path, result: SieveResult) -> Path:

@@ -23,17 +23,18 @@ from granuflow.cli.analysis import bench
 @click.option("--param", default=None, help="gsd.csv `param` column. Default: the shaking mode.")
 @click.option("--progress", is_flag=True,
               help="A run that has not finished: only the GSD at each level check so far, against the latest "
-                   "(--out, default DIR/sieve_progress.csv); no gsd.csv.")
+                   "(--out, default DIR/sieve_progress.csv, its record beside it as .json); no gsd.csv.")
 def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path | None, over_time: Path | None,
           param: str | None, progress: bool) -> None:
     """GSD of a finished sieve run DIR: the mass retained on each sieve (gsd.csv + its record gsd.json),
     the levels (levels.csv) and the GSD over shaking time (gsd_time.csv)."""
     from granuflow.analysis import sieve as sieving
-    from granuflow.io.tables import write_csv
+    from granuflow.io.tables import write_csv, write_json
 
     if progress:
         latest, columns = sieving.progress(run_dir)
         out = write_csv(out or run_dir / "sieve_progress.csv", columns)
+        write_json(out.with_suffix(".json"), sieving.progress_record(latest))
         q = latest.gsd().quantiles()
         click.echo(f"{run_dir}: NOT FINISHED, {len(columns['time_s'])} level checks to t = {latest.end_time:.3g} s "
                    f"({columns['counted_mass_fraction'][-1]:.4f} of the mass on the levels); at the latest: "
@@ -50,6 +51,29 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
     click.echo(f"{run_dir}: {result.end_reason} at t = {result.end_time:.3g} s; "
                f"{len(result.mass)} levels, {result.total:.4g} kg; d10 {q['d10_mm']:.3g} mm, "
                f"d50 {q['d50_mm']:.3g} mm, d90 {q['d90_mm']:.3g} mm -> {out}")
+
+
+@cli.command("sieve-compare")
+@click.argument("table_a", metavar="A", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.argument("table_b", metavar="B", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
+              help="CSV to write: per common check time, d50 of each, B's shift against A, KS, W1.")
+def sieve_compare(table_a: Path, table_b: Path, out: Path) -> None:
+    """Two sieves at equal shaking times, from their progress tables (`granuflow sieve DIR --progress`):
+    how B's GSD sits against A's (shift on ln size, > 0: B coarser) while both still move. Unfinished
+    sieves are compared only where both have a level check; this is not a final GSD."""
+    from granuflow.analysis import sieve as sieving
+    from granuflow.io.tables import write_csv, write_json
+
+    a, b = sieving.read_progress(table_a), sieving.read_progress(table_b)
+    cols = sieving.compare_progress(a, b)
+    out = write_csv(out, cols)
+    write_json(out.with_suffix(".json"), {"what": "two sieves at equal shaking times (progress tables)",
+                                          "a": {"table": str(table_a), "point": a.record["point"]},
+                                          "b": {"table": str(table_b), "point": b.record["point"]}})
+    t, sh = cols["time_s"], cols["shift_log_b_vs_a"]
+    click.echo(f"{len(t)} common checks, t = {t[0]:.3g} to {t[-1]:.3g} s; B against A at the last: shift "
+               f"{sh[-1]:+.3f}, d50 {cols['d50_a_mm'][-1]:.3g} -> {cols['d50_b_mm'][-1]:.3g} mm -> {out}")
 
 
 @bench.command("sieve")
