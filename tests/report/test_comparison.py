@@ -129,6 +129,26 @@ def test_best_fit_keeps_each_settling_backend_and_breaks_ties_by_resolution(tmp_
     assert len(read_csv(tmp_path / "out/best_fit.csv")["fill"]) == 0
 
 
+def test_every_method_is_set_against_sieving_and_settling_at_its_point(tmp_path):
+    files = _tree(tmp_path / "results")  # sieve at f 0.04 L 0.12: 10 % < 1 mm, 30 % < 2 mm, 80 % < 4 mm
+    files.append(_write(tmp_path / "results/settle/gsd.csv", [1.0, 2.0, 4.0, 5.0], [0.1, 0.3, 0.8, 1.0], "settle",
+                        "liggghts", "final", 0.04, 0.12))  # the sieve's curve: no distance
+    comparison.report(files, tmp_path / "out")
+    t = read_csv(tmp_path / "out/against_references.csv")
+    here = t["liquid"] == 0.12
+    assert sorted(set(t["reference"][here])) == ["settle liggghts", "sieve"]
+    pair = here & (t["reference"] == "sieve") & (t["method"] == "settle liggghts")
+    assert t["w1_log"][pair][0] == pytest.approx(0.0) and t["ks"][pair][0] == pytest.approx(0.0)
+    comp = here & (t["reference"] == "settle liggghts") & (t["method"] == "component zeta=0.6")
+    # component: 20 % below 4 mm against settling's 80 %; on the apertures the curves cross (no net shift)
+    assert t["ks"][comp][0] == pytest.approx(0.6) and t["shift_log"][comp][0] == pytest.approx(0.0, abs=1e-12)
+    leiden = here & (t["reference"] == "sieve") & (t["method"] == "leiden gamma=1")
+    # 50 % below 2 mm against the sieve's 30 %: finer, by 0.2 ln 2, and nowhere coarser
+    assert t["shift_log"][leiden][0] == pytest.approx(-0.2 * np.log(2)) == -t["w1_log"][leiden][0]
+    assert set(t["reference"][~here]) == {"sieve"} and not (t["method"] == t["reference"]).any()
+    assert (t["method"] == "leiden gamma=1").sum() == 3  # final frames only: the control has no rows
+
+
 def test_shifts_set_each_effect_against_the_replicate_scatter(tmp_path):
     files = _tree(tmp_path / "results")  # leiden gamma 1: the same curve at both points and frames
     coarser = _write(tmp_path / "results/L03r1/gsd.csv", [0.5, 1.5, 3.0], [0.05, 0.4, 1.0], "leiden", "gamma=1",

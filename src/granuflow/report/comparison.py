@@ -252,13 +252,40 @@ def landmarks(c: Curve) -> tuple[float, float, float, float]:
     return pan, seed, top - seed, 1.0 - top
 
 
+def _references(curves: list[Curve]) -> tuple[dict, dict]:
+    """The physical references (sieving, each settling backend) in the final state, and each point's
+    sieve (whose apertures every comparison there uses)."""
+    refs = {(c.method, c.param, c.fill, c.liquid, c.replicate): c for c in curves
+            if c.method in ("sieve", "settle") and c.frame == "final"}
+    sieves = {(c.fill, c.liquid, c.replicate): c for c in curves if c.method == "sieve" and c.frame == "final"}
+    return refs, sieves
+
+
+def against_references(curves: list[Curve]) -> dict[str, np.ndarray]:
+    """Per point (and replicate): every other final GSD there against each physical reference (sieving,
+    settling), on that point's sieve apertures: W1 and KS, and the signed shift (> 0: the method is coarser
+    than the reference). How similar in shape the methods are (claim 6), sieving against settling included."""
+    refs, sieves = _references(curves)
+    rows = []
+    for (_, _, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
+        series = sieves.get((f, q, r), ref).sieve_series_mm
+        b = ref.gsd.on_sieves(series)
+        others = sorted((c for c in curves if c.frame == "final" and c is not ref
+                         and (c.fill, c.liquid, c.replicate) == (f, q, r)), key=lambda c: sort_key(c.key))
+        for c in others:
+            a = c.gsd.on_sieves(series)
+            d = distances(a, b, series)
+            rows.append((f, q, r, ref.label, c.label, d["w1_log"], d["ks"], shift_log(b, a, series)))
+    names = ["fill", "liquid", "replicate", "reference", "method", "w1_log", "ks", "shift_log"]
+    cols = list(zip(*rows)) if rows else [()] * len(names)
+    return {n: np.array(v) for n, v in zip(names, cols)}
+
+
 def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
     """Per point (and replicate) and per Leiden objective, the resolution whose final GSD is closest
     (W1 on ln size, on that point's sieve apertures) to sieving and to settling: which gamma would
     have measured what the physical methods measured (beyond the study, issue 14)."""
-    refs = {(c.method, c.param, c.fill, c.liquid, c.replicate): c for c in curves
-            if c.method in ("sieve", "settle") and c.frame == "final"}  # each settling backend its own reference
-    sieves = {(c.fill, c.liquid, c.replicate): c for c in curves if c.method == "sieve" and c.frame == "final"}
+    refs, sieves = _references(curves)  # each settling backend its own reference
     rows = []
     for (_, _, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
         series = sieves.get((f, q, r), ref).sieve_series_mm
@@ -387,14 +414,16 @@ def figures(curves: list[Curve], out: Path) -> list[Path]:
 
 
 def report(inputs, out: Path, notes: list | None = None) -> tuple[Path, list[Path]]:
-    """summary.csv, best_fit.csv (no rows where no point has sieving or settling), shifts.csv (the
-    effect of f, of L and of the rotation against the replicate scatter) and the figures in ``out``
+    """summary.csv, best_fit.csv and against_references.csv (no rows where no point has sieving or
+    settling), shifts.csv (the effect of f, of L and of the rotation against the replicate scatter) and
+    the figures in ``out``
     from the given gsd.csv files (or directories), and every curve it read in ``out``/curves
     (report.archive): a later report can start from them once the runs are gone."""
     curves = collect(inputs, notes=notes)
     archive = layout(curves)  # before anything is written: a curve the archive cannot hold stops the report
     table = write_csv(Path(out) / "summary.csv", summary(curves))
     write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
+    write_csv(Path(out) / "against_references.csv", against_references(curves))
     write_csv(Path(out) / "shifts.csv", shifts(curves))
     made = figures(curves, out)
     write_archive(archive, out)  # last: the archive is the curves of a report that was written
