@@ -311,6 +311,8 @@ def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw,
     assert levels.startswith("t ") and f"# resumed at t = {record.resumed_from_step * 1e-5:g}" in levels
     result = sieving.analyse(out)  # mass conserved, every particle on a level
     assert result.n_particles.sum() == read_state(out / "post/final.atoms").id.size
+    latest, _ = sieving.progress(out)  # the finished run's checks: its own end, not "unfinished"
+    assert latest.end_reason == record.end_reason and sieving.progress_record(latest)["finished"] is True
     times, masses = sieving.level_history(out)  # the resumed run's checks replace the interrupted run's
     checks = round(record.end_time / study["sieve"]["check_interval"])
     assert len(times) == checks and np.all(np.diff(times) > 0)

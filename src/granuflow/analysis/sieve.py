@@ -37,7 +37,7 @@ from granuflow.analysis import gsd as gsdmod
 from granuflow.errors import DeckError, EngineError
 from granuflow.io.dump import read_state
 from granuflow.io.tables import read_csv, write_csv
-from granuflow.rundir import read_completion, read_manifest
+from granuflow.rundir import COMPLETE, read_completion, read_manifest
 
 LEVEL_COLUMNS = ("aperture_mm", "z_plate", "mass", "mass_fraction", "n_particles", "n_fines", "n_seeds")
 #: The dump prints masses with 6 significant digits (%g): the mass check allows that
@@ -211,10 +211,12 @@ def time_columns(result: SieveResult, times: np.ndarray, masses: np.ndarray, *, 
 
 
 def progress(run_dir: str | Path) -> tuple[SieveResult, dict[str, np.ndarray]]:
-    """A sieve run that has not finished: its latest level check as a result (end_reason
-    "unfinished"; level masses only, no particle counts) and the GSD at every check so far against it."""
+    """The level checks of a sieve run, finished or not: its latest check as a result (level masses only,
+    no particle counts; end_reason "unfinished" unless the run completed, then its own) and the GSD at
+    every check so far against it. A finished run's table is the one two sieves are compared by."""
     run_dir = Path(run_dir)
     manifest = _sieve_manifest(run_dir)
+    done = read_completion(run_dir) if (run_dir / COMPLETE).exists() else None
     if not (run_dir / LEVELS_FILE).exists():
         raise DeckError(f"{run_dir}: no {LEVELS_FILE}: the run has not reached its first level check "
                         "(or was interrupted before its first restart file, which drops it)")
@@ -222,7 +224,9 @@ def progress(run_dir: str | Path) -> tuple[SieveResult, dict[str, np.ndarray]]:
     if not len(times):
         raise DeckError(f"{run_dir}: {LEVELS_FILE} has no level check yet")
     none = np.zeros(len(masses[-1]), int)
-    latest = _result(run_dir, manifest, masses[-1], (none, none, none), "unfinished", times[-1], frame="latest check")
+    finished = done is not None and done.end_reason is not None
+    latest = _result(run_dir, manifest, masses[-1], (none, none, none), done.end_reason if finished else "unfinished",
+                     times[-1], frame="latest check")
     return latest, time_columns(latest, times, masses, reference="latest", total=manifest.info["total_mass"])
 
 
@@ -233,8 +237,11 @@ PROGRESS_KEYS = ("level_apertures_mm", "apertures_skipped_mm", "sieve_series_mm"
 def progress_record(latest: SieveResult) -> dict:
     """The record written beside a progress table: the run's, marked unfinished, with the level apertures
     in the table's column order (so the table can be compared without its deck)."""
-    return {"what": f"NOT FINISHED: the level checks of a DEM sieve up to t = {latest.end_time:.6g} s; "
-                    "no gsd.csv exists for it", "finished": False, **latest.record,
+    finished = latest.end_reason != "unfinished"
+    what = (f"the level checks of a finished DEM sieve ({latest.end_reason} at t = {latest.end_time:.6g} s); its GSD is "
+            "`granuflow sieve DIR`'s gsd.csv" if finished else
+            f"NOT FINISHED: the level checks of a DEM sieve up to t = {latest.end_time:.6g} s; no gsd.csv exists for it")
+    return {"what": what, "finished": finished, **latest.record,
             "level_apertures_mm": latest.aperture_mm.tolist()}
 
 

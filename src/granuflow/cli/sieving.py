@@ -22,8 +22,9 @@ from granuflow.cli.analysis import bench
               help="The GSD at every level check, and its distance to the final GSD. Default: beside --out as gsd_time.csv.")
 @click.option("--param", default=None, help="gsd.csv `param` column. Default: the shaking mode.")
 @click.option("--progress", is_flag=True,
-              help="A run that has not finished: only the GSD at each level check so far, against the latest "
-                   "(--out, default DIR/sieve_progress.csv, its record beside it as .json); no gsd.csv.")
+              help="Only the GSD at each level check so far, against the latest (--out, default "
+                   "DIR/sieve_progress.csv, its record beside it as .json; a run that has not finished, or one to "
+                   "compare with `sieve-compare`); no gsd.csv.")
 def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path | None, over_time: Path | None,
           param: str | None, progress: bool) -> None:
     """GSD of a finished sieve run DIR: the mass retained on each sieve (gsd.csv + its record gsd.json),
@@ -36,7 +37,8 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
         out = write_csv(out or run_dir / "sieve_progress.csv", columns)
         write_json(out.with_suffix(".json"), sieving.progress_record(latest))
         q = latest.gsd().quantiles()
-        click.echo(f"{run_dir}: NOT FINISHED, {len(columns['time_s'])} level checks to t = {latest.end_time:.3g} s "
+        state = "NOT FINISHED" if latest.end_reason == "unfinished" else f"finished ({latest.end_reason})"
+        click.echo(f"{run_dir}: {state}, {len(columns['time_s'])} level checks to t = {latest.end_time:.3g} s "
                    f"({columns['counted_mass_fraction'][-1]:.4f} of the mass on the levels); at the latest: "
                    f"d10 {q['d10_mm']:.3g} mm, d50 {q['d50_mm']:.3g} mm, d90 {q['d90_mm']:.3g} mm -> {out}")
         return
