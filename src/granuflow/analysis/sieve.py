@@ -20,7 +20,8 @@ The GSD over shaking time (gsd_time.csv) comes from the deck's level-mass checks
 at every check, the GSD the run would give if it ended there, and its distance to the final one.
 The sieving GSD keeps moving while granules erode, so this says what a shorter `time_limit` costs.
 A run that has not finished (running, or cut off between restarts) has only those checks: `progress`
-gives its GSD at each of them against the latest, never a gsd.csv.
+gives its GSD at each of them against the latest, never a gsd.csv. Two such tables, finished or not, are
+compared at the shaking times both have reached (`compare_progress`, `granuflow sieve-compare`).
 """
 
 from __future__ import annotations
@@ -235,8 +236,8 @@ PROGRESS_KEYS = ("level_apertures_mm", "apertures_skipped_mm", "sieve_series_mm"
 
 
 def progress_record(latest: SieveResult) -> dict:
-    """The record written beside a progress table: the run's, marked unfinished, with the level apertures
-    in the table's column order (so the table can be compared without its deck)."""
+    """The record written beside a progress table: the run's, saying whether it finished, with the level
+    apertures in the table's column order (so the table can be compared without its deck)."""
     finished = latest.end_reason != "unfinished"
     what = (f"the level checks of a finished DEM sieve ({latest.end_reason} at t = {latest.end_time:.6g} s); its GSD is "
             "`granuflow sieve DIR`'s gsd.csv" if finished else
@@ -265,7 +266,10 @@ def read_progress(csv_path: str | Path) -> Progress:
     rec_path = csv_path.with_suffix(".json")
     if not rec_path.exists():
         raise DeckError(f"{csv_path}: no record {rec_path.name} beside it (`granuflow sieve DIR --progress` writes both)")
-    record = json.loads(rec_path.read_text())
+    try:
+        record = json.loads(rec_path.read_text())
+    except json.JSONDecodeError as exc:
+        raise DeckError(f"{rec_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
     missing = [k for k in PROGRESS_KEYS if k not in record]
     if missing:
         raise DeckError(f"{rec_path}: missing {', '.join(missing)}: cannot rebuild the GSDs of {csv_path.name}")
