@@ -27,6 +27,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from granuflow.errors import DeckError
+from granuflow.io.records import read_json_record
 from granuflow.physics.bridge import BridgeModel
 
 #: Bump when a record changes incompatibly; older run directories are then re-rendered.
@@ -190,12 +191,8 @@ def read_manifest(run_dir: str | Path) -> Manifest:
     path = run_dir / MANIFEST
     if not run_dir.is_dir():
         raise DeckError(f"{run_dir} is not a directory; render one with `granuflow render CONFIG --scene S --out {run_dir}`")
-    if not path.exists():
-        raise DeckError(f"{run_dir} has no {MANIFEST}: not a rendered run directory; render it with `granuflow render`")
-    try:
-        data = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise DeckError(f"{path} is not valid JSON ({exc.msg}); re-render the run") from None
+    data = read_json_record(path, f"{run_dir} has no {MANIFEST}: not a rendered run directory; render it with "
+                            "`granuflow render`", "re-render the run", DeckError)
     return Manifest.from_json(data, str(path))
 
 
@@ -259,9 +256,6 @@ def read_pieces(run_dir: str | Path) -> list[dict]:
 def read_completion(run_dir: str | Path) -> Completion:
     """The completion record; DeckError naming the command to run if the run has not completed."""
     path = Path(run_dir) / COMPLETE
-    if not path.exists():
-        raise DeckError(f"{run_dir} has not completed (no {COMPLETE}); run it with `granuflow run {run_dir}`")
-    try:
-        return Completion.from_json(json.loads(path.read_text()), str(path))
-    except json.JSONDecodeError as exc:
-        raise DeckError(f"{path} is not valid JSON ({exc.msg}); run it again with `granuflow run --force`") from None
+    data = read_json_record(path, f"{run_dir} has not completed (no {COMPLETE}); run it with `granuflow run {run_dir}`",
+                            "run it again with `granuflow run --force`", DeckError)
+    return Completion.from_json(data, str(path))

@@ -158,11 +158,3 @@ def test_mpirun_without_the_allocation_is_refused_with_the_fix():
         launch.slurm_options("mpirun", stripped)
     assert launch.slurm_options("mpirun", {"SLURM_JOB_ID": "7", "SLURM_NODELIST": "n1"}) == []  # plain sbatch
     assert launch.slurm_options("mpirun", {}) == []
-
-
-@pytest.mark.skipif(shutil.which("liggghts") is None or shutil.which("srun") is None, reason="needs liggghts, srun")
-def test_srun_command_in_a_step(monkeypatch):
-    monkeypatch.setenv("SLURM_JOB_ID", "7")
-    monkeypatch.setenv("SLURM_STEP_ID", "0")
-    argv = launch.command("in.liggghts", np=1, launcher="srun")
-    assert argv[1:4] == ["--overlap", "-n", "1"]

@@ -25,7 +25,7 @@ import pytest
 from conftest import ROOT, SMOKE, STUDY
 
 from granuflow import config
-from granuflow.engine import resources
+from granuflow.engine import launch, resources
 
 PROFILE = ROOT / "workflow" / "profiles" / "slurm"
 SNAKEFILE = ROOT / "Snakefile"
@@ -263,3 +263,12 @@ def test_walltime_kill_resumes_from_restart_files(np1_sweep):
     first, second = (logs / "f0.1_L0.12.log").read_text(), (logs / "f0.1_L0.12.attempt2.log").read_text()
     assert "interrupted" in first and "restart files kept" in first, first[-2000:]
     assert f"(step {record['resumed_from_step']} of" in second, second[-2000:]
+
+
+@slurm
+def test_srun_command_in_a_step(cluster, monkeypatch):
+    """Inside a job step granuflow's srun overlaps the step (the cluster fixture installs srun)."""
+    monkeypatch.setenv("SLURM_JOB_ID", "7")
+    monkeypatch.setenv("SLURM_STEP_ID", "0")
+    argv = launch.command("in.liggghts", np=1, launcher="srun")
+    assert argv[1:4] == ["--overlap", "-n", "1"]

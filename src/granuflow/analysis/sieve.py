@@ -27,7 +27,6 @@ compared at the shaking times both have reached (`compare_progress`, `granuflow 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,6 +36,7 @@ import numpy as np
 from granuflow.analysis import gsd as gsdmod
 from granuflow.errors import DeckError, EngineError
 from granuflow.io.dump import read_state
+from granuflow.io.records import read_json_record
 from granuflow.io.tables import read_csv, write_csv
 from granuflow.rundir import COMPLETE, read_completion, read_manifest
 
@@ -264,12 +264,8 @@ def read_progress(csv_path: str | Path) -> Progress:
     """sieve_progress.csv and the record beside it (same name, .json)."""
     csv_path = Path(csv_path)
     rec_path = csv_path.with_suffix(".json")
-    if not rec_path.exists():
-        raise DeckError(f"{csv_path}: no record {rec_path.name} beside it (`granuflow sieve DIR --progress` writes both)")
-    try:
-        record = json.loads(rec_path.read_text())
-    except json.JSONDecodeError as exc:
-        raise DeckError(f"{rec_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
+    redo = "`granuflow sieve DIR --progress` writes both"
+    record = read_json_record(rec_path, f"{csv_path}: no record {rec_path.name} beside it ({redo})", redo, DeckError)
     missing = [k for k in PROGRESS_KEYS if k not in record]
     if missing:
         raise DeckError(f"{rec_path}: missing {', '.join(missing)}: cannot rebuild the GSDs of {csv_path.name}")

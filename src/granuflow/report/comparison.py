@@ -20,6 +20,7 @@ import numpy as np
 
 from granuflow.analysis.gsd import GSD, distances, read_gsd_csv, shift_log
 from granuflow.errors import GranuflowError
+from granuflow.io.records import read_json_record
 from granuflow.io.tables import write_csv
 from granuflow.report.archive import ARCHIVE, layout, write_archive
 from granuflow.report.figures import plot_gsd
@@ -75,18 +76,9 @@ def read_curve(gsd_csv: str | Path) -> Curve:
     JSON, incomplete or holds a value of the wrong type, or the gsd.csv is not a distribution."""
     gsd_csv = Path(gsd_csv)
     rec_path = gsd_csv.with_suffix(".json")
-    try:
-        rec = json.loads(rec_path.read_text())
-    except FileNotFoundError:
-        raise GranuflowError(f"{gsd_csv}: no record {rec_path.name} beside it; re-run the step that wrote it "
-                             "(granuflow granules / sieve)") from None
-    except json.JSONDecodeError as exc:
-        raise GranuflowError(f"{rec_path}: not valid JSON ({exc.msg}, line {exc.lineno})") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GranuflowError(f"{rec_path}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
     redo = "re-run the step that wrote it"
-    if not isinstance(rec, dict):
-        raise GranuflowError(f"{rec_path}: not a record (a JSON object); {redo}")
+    rec = read_json_record(rec_path, f"{gsd_csv}: no record {rec_path.name} beside it; {redo} (granuflow granules / sieve)",
+                           redo)
     missing = [k for k in RECORD_KEYS if rec.get(k) is None]
     if missing:
         raise GranuflowError(f"{rec_path}: the record has no {', '.join(missing)}; only GSDs of granuflow runs "
