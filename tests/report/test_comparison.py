@@ -304,3 +304,14 @@ def test_a_run_wins_over_every_stale_archive_whatever_the_order(tmp_path):
         assert len(notes) == 1 and "claims/curves" in notes[0]  # the stale archive, said; the fresh one agrees
     with pytest.raises(GranuflowError, match="two archives disagree"):
         comparison.collect(archives)
+
+
+def test_a_resolution_scan_gets_its_fit_figure_and_a_short_list_none(tmp_path):
+    files = _tree(tmp_path / "results")
+    for g, hi in ((0.5, 5.0), (2.0, 2.5)):  # with gamma 1: three resolutions at f 0.04, L 0.12 only
+        files.append(_write(tmp_path / f"results/g{g}/gsd.csv", [1.0, 2.0, hi], [0.2, 0.6, 1.0], "leiden",
+                            f"gamma={g:g}", "final", 0.04, 0.12))
+    _, figs = comparison.report(files, tmp_path / "out")
+    fits = sorted(p.name for p in figs if p.name.startswith("fit_"))
+    assert fits == ["fit_f0.04_L0.12.png"] and (tmp_path / "out" / fits[0]).stat().st_size > 10_000
+    assert not list((tmp_path / "out").glob("fit_f0.04_L0.3*.png"))  # one resolution there: no scan

@@ -23,7 +23,7 @@ from granuflow.errors import GranuflowError
 from granuflow.io.records import read_json_record
 from granuflow.io.tables import write_csv
 from granuflow.report.archive import ARCHIVE, layout, write_archive
-from granuflow.report.figures import plot_gsd
+from granuflow.report.figures import plot_fit, plot_gsd
 from granuflow.rundir import read_completion, read_manifest
 
 RECORD_KEYS = ("method", "param", "frame", "point", "fine_diameter_mm", "sieve_series_mm")
@@ -273,28 +273,56 @@ def against_references(curves: list[Curve]) -> dict[str, np.ndarray]:
     return {n: np.array(v) for n, v in zip(names, cols)}
 
 
-def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
-    """Per point (and replicate) and per Leiden objective, the resolution whose final GSD is closest
-    (W1 on ln size, on that point's sieve apertures) to sieving and to settling: which gamma would
-    have measured what the physical methods measured (beyond the study, issue 14)."""
+def _fits(curves: list[Curve]):
+    """Per point (and replicate), reference and Leiden objective: the candidates (sorted by resolution)
+    and each one's distances to the reference on that point's sieve apertures."""
     refs, sieves = _references(curves)  # each settling backend its own reference
-    rows = []
     for (_, _, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
         series = sieves.get((f, q, r), ref).sieve_series_mm
         for kind in ("leiden", "cpm"):
             mine = sorted((c for c in curves if c.kind == kind and c.frame == "final"
                            and (c.fill, c.liquid, c.replicate) == (f, q, r)), key=lambda c: float(c.value))
-            if not mine:
-                continue
-            d = [distances(c.gsd.on_sieves(series), ref.gsd.on_sieves(series), series) for c in mine]
-            # ties (a coarse sieve grid) go to the smaller KS, then to the smaller resolution
-            k = min(range(len(mine)), key=lambda i: (round(d[i]["w1_log"], 12), round(d[i]["ks"], 12), i))
-            rows.append((f, q, r, ref.label, kind, mine[k].value, d[k]["w1_log"], d[k]["ks"], len(mine),
-                         " ".join(c.value for c in mine)))
+            if mine:
+                yield (f, q, r), ref, kind, mine, [distances(c.gsd.on_sieves(series), ref.gsd.on_sieves(series),
+                                                             series) for c in mine]
+
+
+def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
+    """Per point (and replicate) and per Leiden objective, the resolution whose final GSD is closest
+    (W1 on ln size, on that point's sieve apertures) to sieving and to settling: which gamma would
+    have measured what the physical methods measured (beyond the study, issue 14)."""
+    rows = []
+    for (f, q, r), ref, kind, mine, d in _fits(curves):
+        # ties (a coarse sieve grid) go to the smaller KS, then to the smaller resolution
+        k = min(range(len(mine)), key=lambda i: (round(d[i]["w1_log"], 12), round(d[i]["ks"], 12), i))
+        rows.append((f, q, r, ref.label, kind, mine[k].value, d[k]["w1_log"], d[k]["ks"], len(mine),
+                     " ".join(c.value for c in mine)))
     names = ["fill", "liquid", "replicate", "reference", "objective", "best_param", "w1_log", "ks", "candidates",
              "params_tried"]
     cols = list(zip(*rows)) if rows else [()] * len(names)
     return {n: np.array(v) for n, v in zip(names, cols)}
+
+
+RESOLUTION_LABEL = {"leiden": "modularity resolution $\\gamma$", "cpm": "CPM resolution"}
+#: A point gets its fit figure (W1 against the resolution) once an objective has this many resolutions.
+FIT_FIGURE_MIN = 3
+
+
+def fit_figures(curves: list[Curve], out: Path) -> list[Path]:
+    """fit_f*_L*[_rK].png: W1 to each reference against the resolution, one panel per Leiden objective, at
+    every point where an objective was run at FIT_FIGURE_MIN resolutions or more (a resolution scan)."""
+    panels: dict = {}
+    for point, ref, kind, mine, d in _fits(curves):
+        if len(mine) >= FIT_FIGURE_MIN:
+            panels.setdefault(point, {}).setdefault(kind, {})[ref.label] = (
+                [float(c.value) for c in mine], [x["w1_log"] for x in d])
+    made = []
+    for (f, q, r), by_kind in sorted(panels.items()):
+        name = f"fit_f{f:g}_L{q:g}{f'_r{r}' if r else ''}.png"
+        made.append(plot_fit([(RESOLUTION_LABEL[k], lines) for k, lines in sorted(by_kind.items(), reverse=True)],
+                             Path(out) / name, f"closest resolution to each reference, f = {f:g}, L = {q:g}"
+                             + (f", replicate {r}" if r else "")))
+    return made
 
 
 def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
@@ -417,6 +445,6 @@ def report(inputs, out: Path, notes: list | None = None) -> tuple[Path, list[Pat
     write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
     write_csv(Path(out) / "against_references.csv", against_references(curves))
     write_csv(Path(out) / "shifts.csv", shifts(curves))
-    made = figures(curves, out)
+    made = figures(curves, out) + fit_figures(curves, out)
     write_archive(archive, out)  # last: the archive is the curves of a report that was written
     return table, made

@@ -34,6 +34,31 @@ def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: 
     return save_figure(fig, path)
 
 
+def plot_fit(panels: list[tuple[str, dict[str, tuple[list, list]]]], path: str | Path, title: str = "") -> Path:
+    """One panel per (x label, {reference: (resolutions, W1)}): W1 on ln size against the resolution (log
+    axis), the closest resolution of each reference marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.4), dpi=150, squeeze=False)
+    for ax, (xlabel, lines) in zip(axes[0], panels):
+        for label, (x, w1) in sorted(lines.items()):
+            line, = ax.plot(x, w1, "o-", ms=3.5, lw=1.2, label=label)
+            k = int(np.argmin(w1))
+            ax.plot(x[k], w1[k], "*", ms=11, color=line.get_color())
+        ax.set_xscale("log")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("W1 on ln size to the reference")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7, title="reference (*: closest)", title_fontsize=7)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return save_figure(fig, path)
+
+
 def save_figure(fig, path: str | Path, dpi=None) -> Path:
     """Lay out, write (creating the folder) and close a figure: every granuflow PNG ends here."""
     import matplotlib.pyplot as plt
