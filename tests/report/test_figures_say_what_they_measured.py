@@ -100,3 +100,30 @@ def test_effect_figures_draw_each_curves_control_dotted_in_its_colour(tmp_path, 
     assert [t.get_text() for t in ax.get_legend().get_texts()] == ["L = 0.12", "L = 0.12, control (not rotated)"]
     assert ax.lines[-1].get_linestyle() == ":" and ax.lines[-1].get_color() == ax.lines[0].get_color()
     plt.close(fig)
+
+
+@pytest.mark.parametrize("n, columns", [(12, 1), (26, 2)])
+def test_a_long_legend_stays_inside_the_figure(tmp_path, n, columns):
+    """A resolution scan draws ~26 curves: the legend gets columns instead of running off the figure."""
+    from granuflow.report import figures
+
+    drawn = {}
+    real_save = figures.save_figure
+
+    def keep(fig, path, dpi=None):
+        fig.tight_layout()
+        fig.canvas.draw()
+        drawn["fig"], drawn["legend"] = fig.bbox, fig.axes[0].get_legend()
+        drawn["box"] = drawn["legend"].get_window_extent()
+        return real_save(fig, path, dpi)
+
+    curves = [(f"leiden gamma={k}, replicate 1 (99% wraps the slab: sizes >=)",
+               GSD(np.array([1.0, 2.0 + k]), np.array([0.3, 1.0]))) for k in range(n)]
+    figures.save_figure = keep
+    try:
+        figures.plot_gsd(curves, tmp_path / "f.png", 0.5, "scan", (0, 1, 2, 4))
+    finally:
+        figures.save_figure = real_save
+    assert drawn["legend"]._ncols == columns
+    box, fig = drawn["box"], drawn["fig"]
+    assert box.x1 <= fig.x1 + 1 and box.y0 >= fig.y0 - 1, (box.bounds, fig.bounds)

@@ -12,6 +12,8 @@ from granuflow.state import ParticleState
 
 #: More curves than this and the legend goes beside the axes (the figure widens).
 LEGEND_INSIDE_MAX = 6
+#: Legend entries per column beside the axes: a longer legend gets another column (and the figure widens).
+LEGEND_COLUMN_MAX = 16
 
 
 def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: float, title: str = "",
@@ -27,7 +29,8 @@ def plot_gsd(curves: list[tuple[str, GSD]], path: str | Path, fine_diameter_mm: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8.4 if len(curves) > LEGEND_INSIDE_MAX else 4.8, 3.6), dpi=150)
+    columns = _legend_columns(len(curves))
+    fig, ax = plt.subplots(figsize=(4.8 + 3.6 * columns if len(curves) > LEGEND_INSIDE_MAX else 4.8, 3.6), dpi=150)
     draw_gsd(ax, curves, fine_diameter_mm, sieve_series_mm, lower_bound, replicates, controls)
     if title:
         ax.set_title(title, fontsize=9, pad=18 if sieve_series_mm else 6)
@@ -116,9 +119,14 @@ def draw_gsd(ax, curves, fine_diameter_mm: float, sieve_series_mm=None, lower_bo
         top.set_xlabel("sieve aperture [mm]", fontsize=8)
         top.tick_params(labelsize=7)
     if len(curves) > LEGEND_INSIDE_MAX:  # a long legend would hide the curves: beside the axes
-        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+        ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0,
+                  ncol=_legend_columns(len(curves)))
     else:
         ax.legend(fontsize=6.5, framealpha=0.85, loc="best")
+
+
+def _legend_columns(n: int) -> int:
+    return -(-n // LEGEND_COLUMN_MAX)
 
 
 def _spread(ticks, span: float, min_gap: float = 0.06) -> list[float]:
