@@ -103,7 +103,7 @@ def test_effect_figures_draw_each_curves_control_dotted_in_its_colour(tmp_path, 
 
 
 @pytest.mark.parametrize("n, columns", [(12, 1), (26, 2)])
-def test_a_long_legend_stays_inside_the_figure(tmp_path, n, columns):
+def test_a_long_legend_stays_inside_the_figure(tmp_path, monkeypatch, n, columns):
     """A resolution scan draws ~26 curves: the legend gets columns instead of running off the figure."""
     from granuflow.report import figures
 
@@ -119,11 +119,8 @@ def test_a_long_legend_stays_inside_the_figure(tmp_path, n, columns):
 
     curves = [(f"leiden gamma={k}, replicate 1 (99% wraps the slab: sizes >=)",
                GSD(np.array([1.0, 2.0 + k]), np.array([0.3, 1.0]))) for k in range(n)]
-    figures.save_figure = keep
-    try:
-        figures.plot_gsd(curves, tmp_path / "f.png", 0.5, "scan", (0, 1, 2, 4))
-    finally:
-        figures.save_figure = real_save
+    monkeypatch.setattr(figures, "save_figure", keep)
+    figures.plot_gsd(curves, tmp_path / "f.png", 0.5, "scan", (0, 1, 2, 4))
     assert drawn["legend"]._ncols == columns
     box, fig = drawn["box"], drawn["fig"]
     assert box.x1 <= fig.x1 + 1 and box.y0 >= fig.y0 - 1, (box.bounds, fig.bounds)
