@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -273,26 +274,36 @@ def against_references(curves: list[Curve]) -> dict[str, np.ndarray]:
     return {n: np.array(v) for n, v in zip(names, cols)}
 
 
-def _fits(curves: list[Curve]):
-    """Per point (and replicate), reference and Leiden objective: the candidates (sorted by resolution)
-    and each one's distances to the reference on that point's sieve apertures."""
+class Fit(NamedTuple):
+    """One point's (and replicate's) Leiden objective against one reference."""
+    point: tuple  # (fill, liquid, replicate)
+    ref: Curve
+    kind: str  # leiden | cpm
+    mine: list  # the objective's final curves, sorted by resolution
+    d: list  # each one's distances to ref on the point's sieve apertures
+
+
+def fits(curves: list[Curve]) -> list[Fit]:
+    """Every point's Leiden objectives against each of its references (sieving, each settling backend)."""
     refs, sieves = _references(curves)  # each settling backend its own reference
+    out = []
     for (_, _, f, q, r), ref in sorted(refs.items(), key=lambda kv: kv[0]):
         series = sieves.get((f, q, r), ref).sieve_series_mm
         for kind in ("leiden", "cpm"):
             mine = sorted((c for c in curves if c.kind == kind and c.frame == "final"
                            and (c.fill, c.liquid, c.replicate) == (f, q, r)), key=lambda c: float(c.value))
             if mine:
-                yield (f, q, r), ref, kind, mine, [distances(c.gsd.on_sieves(series), ref.gsd.on_sieves(series),
-                                                             series) for c in mine]
+                out.append(Fit((f, q, r), ref, kind, mine,
+                               [distances(c.gsd.on_sieves(series), ref.gsd.on_sieves(series), series) for c in mine]))
+    return out
 
 
-def best_fit(curves: list[Curve]) -> dict[str, np.ndarray]:
+def best_fit(found: list[Fit]) -> dict[str, np.ndarray]:
     """Per point (and replicate) and per Leiden objective, the resolution whose final GSD is closest
     (W1 on ln size, on that point's sieve apertures) to sieving and to settling: which gamma would
     have measured what the physical methods measured (beyond the study, issue 14)."""
     rows = []
-    for (f, q, r), ref, kind, mine, d in _fits(curves):
+    for (f, q, r), ref, kind, mine, d in found:
         # ties (a coarse sieve grid) go to the smaller KS, then to the smaller resolution
         k = min(range(len(mine)), key=lambda i: (round(d[i]["w1_log"], 12), round(d[i]["ks"], 12), i))
         rows.append((f, q, r, ref.label, kind, mine[k].value, d[k]["w1_log"], d[k]["ks"], len(mine),
@@ -308,11 +319,11 @@ RESOLUTION_LABEL = {"leiden": "modularity resolution $\\gamma$", "cpm": "CPM res
 FIT_FIGURE_MIN = 3
 
 
-def fit_figures(curves: list[Curve], out: Path) -> list[Path]:
+def fit_figures(found: list[Fit], out: Path) -> list[Path]:
     """fit_f*_L*[_rK].png: W1 to each reference against the resolution, one panel per Leiden objective, at
     every point where an objective was run at FIT_FIGURE_MIN resolutions or more (a resolution scan)."""
     panels: dict = {}
-    for point, ref, kind, mine, d in _fits(curves):
+    for point, ref, kind, mine, d in found:
         if len(mine) >= FIT_FIGURE_MIN:
             panels.setdefault(point, {}).setdefault(kind, {})[ref.label] = (
                 [float(c.value) for c in mine], [x["w1_log"] for x in d])
@@ -442,9 +453,10 @@ def report(inputs, out: Path, notes: list | None = None) -> tuple[Path, list[Pat
     curves = collect(inputs, notes=notes)
     archive = layout(curves)  # before anything is written: a curve the archive cannot hold stops the report
     table = write_csv(Path(out) / "summary.csv", summary(curves))
-    write_csv(Path(out) / "best_fit.csv", best_fit(curves))  # always: an old file must not outlive its inputs
+    found = fits(curves)
+    write_csv(Path(out) / "best_fit.csv", best_fit(found))  # always: an old file must not outlive its inputs
     write_csv(Path(out) / "against_references.csv", against_references(curves))
     write_csv(Path(out) / "shifts.csv", shifts(curves))
-    made = figures(curves, out) + fit_figures(curves, out)
+    made = figures(curves, out) + fit_figures(found, out)
     write_archive(archive, out)  # last: the archive is the curves of a report that was written
     return table, made
