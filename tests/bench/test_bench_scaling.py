@@ -5,17 +5,8 @@ from __future__ import annotations
 import pytest
 from conftest import SMOKE
 
-from granuflow.bench.scaling import fit, main_loop, rate, run_benchmark, table_markdown
-from granuflow.errors import EngineError
+from granuflow.bench.scaling import fit, rate, run_benchmark, table_markdown
 from granuflow.io.tables import read_csv
-
-
-def test_main_loop_is_the_longest_run_and_a_log_without_one_fails():
-    log = ("Loop time of 0.05 on 1 procs for 1 steps with 10 atoms\n"
-           "Loop time of 3.5 on 2 procs for 2000 steps with 7313 atoms, finish time x\n")
-    assert main_loop(log) == (3.5, 2, 2000, 7313)
-    with pytest.raises(EngineError, match="Loop time"):
-        main_loop("ERROR: Lost atoms\n")
 
 
 def test_fit_recovers_a_power_law_and_the_rank_efficiency():

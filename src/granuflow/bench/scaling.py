@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import copy
 import os
-import re
 from pathlib import Path
 
 import numpy as np
@@ -23,19 +22,9 @@ import numpy as np
 from granuflow import config
 from granuflow.engine.runner import run
 from granuflow.errors import EngineError
+from granuflow.io.loop_log import main_loop
 from granuflow.io.tables import write_csv
 from granuflow.scenes.render import Point, render
-
-LOOP = re.compile(r"^Loop time of (\S+) on (\d+) procs for (\d+) steps with (\d+) atoms", re.M)
-
-
-def main_loop(log: str) -> tuple[float, int, int, int]:
-    """(seconds, procs, steps, atoms) of the longest run in a LIGGGHTS log."""
-    loops = [(float(t), int(p), int(s), int(n)) for t, p, s, n in LOOP.findall(log)]
-    if not loops:
-        raise EngineError("no 'Loop time of ...' line in the LIGGGHTS log: the run did not finish a run command")
-    return max(loops, key=lambda row: row[2])
-
 
 def _study_for_steps(study: config.Study, steps: int) -> config.Study:
     cfg = copy.deepcopy(study.cfg)

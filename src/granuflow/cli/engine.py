@@ -186,3 +186,27 @@ def bench_scaling(config: Path, fills: str, nps: str, steps: int, liquid: float 
     res = run_benchmark(config, [float(f) for f in fills.split(",")], [int(n) for n in nps.split(",")], steps,
                         workdir, out, liquid)
     click.echo(table_markdown(res), nl=False)
+
+
+@bench.command("profile")
+@click.argument("run_dir", metavar="RUN", type=click.Path(exists=True, file_okay=False, path_type=Path))
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True, help="The table (.csv).")
+def bench_profile(run_dir: Path, out: Path) -> None:
+    """Where RUN's engine time went, run command by run command (a chunked deck's log is a time profile):
+    ms per step, the Pair / Neigh / Comm / Outpt / Other shares, atoms on the fullest and emptiest rank,
+    neighbour-list builds. Reads RUN's log.liggghts (a resumed run's: its last piece only)."""
+    from granuflow.engine.runner import LOG
+    from granuflow.io.loop_log import profile
+    from granuflow.io.tables import write_csv
+    from granuflow.rundir import read_manifest
+
+    log = run_dir / LOG
+    if not log.exists():
+        raise click.ClickException(f"{run_dir} has no {LOG}: the run has not started (granuflow run {run_dir})")
+    table = profile(log.read_text(), read_manifest(run_dir).run.timestep)
+    write_csv(out, table)
+    ms, t = table["ms_per_step"], table["time_s"]
+    slow = int(ms.argmax())
+    click.echo(f"{len(ms)} runs to t = {t[-1]:.4g} s: {ms.mean():.3g} ms per step on average, the slowest "
+               f"{ms[slow]:.3g} ms at t = {t[slow]:.4g} s (Other {table['other_pct'][slow]:.0f} %, "
+               f"Comm {table['comm_pct'][slow]:.0f} %) -> {out}")
