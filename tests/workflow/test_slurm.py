@@ -26,6 +26,7 @@ from conftest import ROOT, SMOKE, STUDY
 
 from granuflow import config
 from granuflow.engine import launch, resources
+from granuflow.io.loop_log import loops
 
 PROFILE = ROOT / "workflow" / "profiles" / "slurm"
 SNAKEFILE = ROOT / "Snakefile"
@@ -151,8 +152,7 @@ def snakemake(workdir: Path, cfg: Path, *args: str) -> tuple[float, str]:
 
 def engine_rate(log: Path) -> float:
     """Steps per second of LIGGGHTS's own loop in a log (its `Loop time of T on N procs for S steps` lines)."""
-    runs = [(float(t), int(n)) for t, n in re.findall(r"^Loop time of (\S+) on \d+ procs for (\d+) steps", log.read_text(),
-                                                      flags=re.M) if int(n) >= 100]
+    runs = [(t, n) for t, _, n, _ in loops(log.read_text()) if n >= 100]
     assert runs, log
     return sum(n for _, n in runs) / sum(t for t, _ in runs)
 

@@ -23,6 +23,9 @@ THERMO_STEP = re.compile(r"^\s*(\d+)\s+\S", re.M)
 PARTS = ("Pair", "Neigh", "Comm", "Outpt", "Modfy", "Other")
 
 
+NO_LOOP = "no 'Loop time of ...' line in the LIGGGHTS log: the run did not finish a run command"
+
+
 def loops(text: str) -> list[tuple[float, int, int, int]]:
     """(seconds, procs, steps, atoms) of every `run` in a LIGGGHTS log, in order."""
     return [(float(t), int(p), int(s), int(n)) for t, p, s, n in LOOP.findall(text)]
@@ -32,11 +35,11 @@ def main_loop(text: str) -> tuple[float, int, int, int]:
     """(seconds, procs, steps, atoms) of the longest run in a LIGGGHTS log."""
     found = loops(text)
     if not found:
-        raise EngineError("no 'Loop time of ...' line in the LIGGGHTS log: the run did not finish a run command")
+        raise EngineError(NO_LOOP)
     return max(found, key=lambda row: row[2])
 
 
-def _first(pattern: re.Pattern, text: str, default=np.nan):
+def _first(pattern: re.Pattern, text: str, default: tuple):
     m = pattern.search(text)
     return m.groups() if m else default
 
@@ -47,7 +50,7 @@ def profile(text: str, timestep: float) -> dict[str, np.ndarray]:
     neighbour-list builds (per chunk, and steps per build)."""
     marks = list(LOOP.finditer(text))
     if not marks:
-        raise EngineError("no 'Loop time of ...' line in the LIGGGHTS log: the run did not finish a run command")
+        raise EngineError(NO_LOOP)
     rows = []
     for i, m in enumerate(marks):
         seconds, procs, steps, atoms = float(m.group(1)), int(m.group(2)), int(m.group(3)), int(m.group(4))
