@@ -54,7 +54,7 @@ sieve:                         # DEM sieving (scene `sieve`), study section "Sie
   wire_tolerance: 0.4          # wire width within 40 % of ISO 3310-1 nominal after fitting whole pitches
   froude: 1.5                  # Fr_s = A omega^2 / g
   amplitude: 1.0e-3            # m per axis (x, y, z in phase); ASSUMPTION: the study gives only Fr_s
-  shaking: moving_mesh         # reference; inertial_force is 1.5-1.8x faster but failed the KS-vs-scatter test (docs/sieving.md)
+  shaking: moving_mesh         # reference; inertial_force: ~1.1x faster at study scale, within the insertion scatter there (2 beds), not on KS in the smoke state (docs/sieving.md)
   skip_unreachable: true       # no sieves above the largest bridge-bound cluster (one guard kept)
   level_margin: 5.0e-3         # m: levels start this far below each plate
   placement_gap: 2.0e-4        # m between the bed's bottom and the top plate

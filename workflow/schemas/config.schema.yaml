@@ -273,9 +273,11 @@ properties:
       shaking:
         description: >
           `moving_mesh`: every plate wiggles (reference); `inertial_force`: static stack, the
-          frame's inertial force on the particles (exact for a rigid translating stack, 1.5-1.8x
-          faster here). The default is the reference because the benchmark's mean KS between
-          modes (0.123) exceeded the mean seed-to-seed KS (0.109); see docs/sieving.md.
+          frame's inertial force on the particles (exact for a rigid translating stack). At study
+          scale (two beds) the modes differ by 0.2x the insertion scatter and the static stack is
+          ~1.1x faster; in the smoke state it is 1.65x faster but the mean KS between modes
+          (0.123) exceeds the seed-to-seed KS (0.109). The default is the reference, with which
+          the archived sieves were made; see docs/sieving.md.
         enum: [moving_mesh, inertial_force]
         default: moving_mesh
         unit: "-"
