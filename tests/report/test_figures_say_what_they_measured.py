@@ -115,12 +115,13 @@ def test_a_long_legend_stays_inside_the_figure(tmp_path, monkeypatch, n, columns
         fig.canvas.draw()
         drawn["fig"], drawn["legend"] = fig.bbox, fig.axes[0].get_legend()
         drawn["box"] = drawn["legend"].get_window_extent()
+        drawn["columns"] = {round(t.get_window_extent().x0) for t in drawn["legend"].get_texts()}
         return real_save(fig, path, dpi)
 
     curves = [(f"leiden gamma={k}, replicate 1 (99% wraps the slab: sizes >=)",
                GSD(np.array([1.0, 2.0 + k]), np.array([0.3, 1.0]))) for k in range(n)]
     monkeypatch.setattr(figures, "save_figure", keep)
     figures.plot_gsd(curves, tmp_path / "f.png", 0.5, "scan", (0, 1, 2, 4))
-    assert drawn["legend"]._ncols == columns
+    assert len(drawn["columns"]) == columns  # the labels' left edges: one per column
     box, fig = drawn["box"], drawn["fig"]
     assert box.x1 <= fig.x1 + 1 and box.y0 >= fig.y0 - 1, (box.bounds, fig.bounds)

@@ -194,7 +194,9 @@ def bench_scaling(config: Path, fills: str, nps: str, steps: int, liquid: float 
 def bench_profile(run_dir: Path, out: Path) -> None:
     """Where RUN's engine time went, run command by run command (a chunked deck's log is a time profile):
     ms per step, the Pair / Neigh / Comm / Outpt / Other shares, atoms on the fullest and emptiest rank,
-    neighbour-list builds. Reads RUN's log.liggghts (a resumed run's: its last piece only)."""
+    neighbour-list builds. Reads RUN's log.liggghts (a resumed run's: its last piece only). Times are wall
+    clock: a chunk the engine spent paused (SIGSTOP) or sharing its cores shows as one slow row, with every
+    part slower, so compare two runs' Pair seconds before their ratio."""
     from granuflow.engine.runner import LOG
     from granuflow.io.loop_log import profile
     from granuflow.io.tables import write_csv
