@@ -17,6 +17,7 @@ from conftest import SMOKE, SMOKE_FILL, SMOKE_LIQUID
 from granuflow.engine.logwatch import LogWatcher
 from granuflow.engine.runner import run
 from granuflow.errors import DeckError, EngineError
+from granuflow.io.loop_log import profile
 from granuflow.rundir import read_pieces
 from granuflow.scenes.render import Point, render
 
@@ -137,6 +138,46 @@ def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
     assert resumed["wall_seconds"] == pytest.approx(record.wall_seconds, abs=1.0)
     # a complete run is not repeated
     assert run(deck).finished == record.finished
+
+
+def _engine(parent: int) -> int | None:
+    """The liggghts process under `parent` (directly, or under mpirun)."""
+    kids = subprocess.run(["pgrep", "-P", str(parent)], capture_output=True, text=True).stdout.split()
+    for kid in map(int, kids):
+        try:
+            if open(f"/proc/{kid}/comm").read().strip() == "liggghts":
+                return kid
+        except FileNotFoundError:
+            continue
+        found = _engine(kid)
+        if found:
+            return found
+    return None
+
+
+def test_an_engine_killed_behind_the_runners_back_fails_saying_so(smoke_study, fill_run, tmp_path):
+    """A SIGTERM to liggghts itself (not to granuflow) ends it mid-run with exit code 0 and no error."""
+    deck = tmp_path / "gran"
+    render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    proc = subprocess.Popen([sys.executable, "-m", "granuflow.cli.__main__", "run", str(deck)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while (LogWatcher(deck / "log.liggghts").poll().last.get("Step", 0) < 2000 if (deck / "log.liggghts").exists()
+           else True) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    engine = _engine(proc.pid)
+    assert engine, "no liggghts process under the runner"
+    os.kill(engine, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    assert "signalled from outside granuflow and stopped at step" in err, err[-1500:]
+    assert "signalled" in json.loads((deck / "run.failed.json").read_text())["reason"]
+    assert not (deck / "run.complete.json").exists() and not (deck / "post" / "final.atoms").exists()
+    assert not list(deck.glob("restart_forced_*"))  # LIGGGHTS's own restart is not left looking like ours
+    # its run summary claims every step it was asked for; the profile counts those it made
+    cut = profile((deck / "log.liggghts").read_text(), smoke_study["simulation"]["timestep"])
+    assert f"for {smoke_study.granulate_steps()} steps" in (deck / "log.liggghts").read_text()
+    assert cut["steps"][-1] == cut["step"][-1] - 1 < smoke_study.granulate_steps()
 
 
 def test_force_reruns_from_scratch(smoke_study, tmp_path):

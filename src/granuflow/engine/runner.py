@@ -290,6 +290,9 @@ def _record_piece(run_dir: Path, watcher: LogWatcher, started: str, t0: float, n
         log.warning("%s: could not record this piece's wall time in %s (%s)", run_dir, PIECES, exc)
 
 
+FORCED_RESTART = "Forced restart written"
+
+
 def _remove_forced_restarts(run_dir: Path) -> None:
     """LIGGGHTS writes restart_forced_*.data when it is signalled: not ours to resume from (our
     restart files are in restart/), so it never stays behind looking like an output."""
@@ -316,6 +319,11 @@ def _conclude(run_dir: Path, manifest: Manifest, watcher: LogWatcher, proc, *, n
         raise _fail(run_dir, manifest, *bad)
     absent = [o for o in plan.outputs if not (run_dir / o).exists() or (run_dir / o).stat().st_size == 0]
     if absent:
+        if any(FORCED_RESTART in w for w in state.warnings):  # LIGGGHTS's answer to a SIGTERM: exit 0
+            step = int(state.last.get("Step", 0))
+            raise _fail(run_dir, manifest, f"the liggghts process was signalled from outside granuflow and stopped "
+                        f"at step {step} of {plan.max_steps} (LIGGGHTS wrote a forced restart and exited 0, "
+                        f"without {', '.join(absent)})", state.last_line)
         raise _fail(run_dir, manifest, f"LIGGGHTS finished but did not write {', '.join(absent)}", state.last_line)
     end = state.markers.get("end", {})
     record = Completion(

@@ -3,7 +3,8 @@
 A deck that runs in chunks (the sieve's level checks, `run N` in a loop) prints one summary per chunk,
 so the log is a time profile: the loop time, its split into Pair / Neigh / Comm / Outpt / Other (LIGGGHTS
 3.8 counts fixes, mesh walls included, in Other), the atoms per rank (Nlocal max and min: the load
-balance) and the neighbour-list builds. Set-up runs of at most one step are left out.
+balance) and the neighbour-list builds. Set-up runs of at most one step are left out. A run that a
+SIGTERM cut short reports the steps it was asked for; its steps are counted from its thermo rows.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ PART = re.compile(r"^(Pair|Neigh|Comm|Outpt|Modfy|Other)\s+time \(%\) = (\S+) \(
 NLOCAL = re.compile(r"^Nlocal:\s+\S+ ave (\S+) max (\S+) min", re.M)
 BUILDS = re.compile(r"^Neighbor list builds = (\d+)", re.M)
 DANGEROUS = re.compile(r"^Dangerous builds = (\d+)", re.M)
+THERMO_HEADER = re.compile(r"^\s*Step\s.*$", re.M)
 THERMO_STEP = re.compile(r"^\s*(\d+)\s+\S", re.M)
 PARTS = ("Pair", "Neigh", "Comm", "Outpt", "Modfy", "Other")
 
@@ -58,10 +60,15 @@ def profile(text: str, timestep: float) -> dict[str, np.ndarray]:
             continue
         before = text[marks[i - 1].end() if i else 0:m.start()]
         after = text[m.end():marks[i + 1].start() if i + 1 < len(marks) else len(text)]
-        thermo = THERMO_STEP.findall(before)
+        headers = list(THERMO_HEADER.finditer(before))
+        thermo = THERMO_STEP.findall(before[headers[-1].end():]) if headers else []
         if not thermo:
             raise EngineError(f"no thermo row before the run summary at '{m.group(0)}': cannot tell its step")
         step = int(thermo[-1])
+        # a run stopped by a SIGTERM still reports the steps it was asked for: count the ones it made
+        steps = min(steps, step - int(thermo[0])) if len(thermo) > 1 else steps
+        if steps < 1:
+            continue
         parts = {name: float(pct) for name, _, pct in PART.findall(after)}
         nmax, nmin = _first(NLOCAL, after, (np.nan, np.nan))
         builds = int(_first(BUILDS, after, ("-1",))[0])
