@@ -14,6 +14,7 @@ import time
 import pytest
 from conftest import SMOKE, SMOKE_FILL, SMOKE_LIQUID
 
+from granuflow import config
 from granuflow.engine.logwatch import LogWatcher
 from granuflow.engine.runner import run
 from granuflow.errors import DeckError, EngineError
@@ -110,14 +111,20 @@ def test_cli_errors_are_one_line_with_nonzero_exit(tmp_path):
     assert res.returncode != 0 and "'mix' is not one of 'fill', 'granulate', 'sieve'" in res.stderr
 
 
-def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
+def _granulating(study, fill_run, tmp_path):
+    """A smoke granulation run by the CLI in the background, once it has written its restart at step 4000."""
     deck = tmp_path / "gran"
-    render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
     proc = subprocess.Popen([sys.executable, "-m", "granuflow.cli.__main__", "run", str(deck)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while not list((deck / "restart").glob("granulate.4000.restart")) and time.monotonic() < deadline:
         time.sleep(0.05)
+    return deck, proc
+
+
+def test_killed_run_resumes_from_last_restart(smoke_study, fill_run, tmp_path):
+    deck, proc = _granulating(smoke_study, fill_run, tmp_path)
     # the log is flushed at every thermo line: progress and failure checks see the run live
     assert LogWatcher(deck / "log.liggghts").poll().last["Step"] >= 2000
     proc.send_signal(signal.SIGTERM)
@@ -155,16 +162,11 @@ def _engine(parent: int) -> int | None:
     return None
 
 
-def test_an_engine_killed_behind_the_runners_back_fails_saying_so(smoke_study, fill_run, tmp_path):
+def test_an_engine_killed_behind_the_runners_back_fails_saying_so(smoke_raw, fill_run, tmp_path):
     """A SIGTERM to liggghts itself (not to granuflow) ends it mid-run with exit code 0 and no error."""
-    deck = tmp_path / "gran"
-    render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
-    proc = subprocess.Popen([sys.executable, "-m", "granuflow.cli.__main__", "run", str(deck)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while (LogWatcher(deck / "log.liggghts").poll().last.get("Step", 0) < 2000 if (deck / "log.liggghts").exists()
-           else True) and time.monotonic() < deadline:
-        time.sleep(0.05)
+    smoke_raw["drum"]["revolutions"] = 0.5  # time to find the engine and signal it before it ends
+    smoke_study = config.Study(config.validate(smoke_raw))
+    deck, proc = _granulating(smoke_study, fill_run, tmp_path)
     engine = _engine(proc.pid)
     assert engine, "no liggghts process under the runner"
     os.kill(engine, signal.SIGTERM)
