@@ -262,6 +262,15 @@ def _compare_progress_tables(table: Path, tmp_path: Path) -> None:
     assert main(["sieve-compare", str(table), str(finer), "--out", str(tmp_path / "vs_finer.csv")]) == 0
     vs = np.genfromtxt(tmp_path / "vs_finer.csv", delimiter=",", names=True)
     assert len(vs) == len(same) and np.all(vs["shift_log_b_vs_a"] < 0) and np.all(vs["d50_b_mm"] < vs["d50_a_mm"])
+    # two insertions per point, swapped at the second: the mean shift cancels, the scatter is the shift itself
+    assert main(["sieve-compare", str(table), str(finer), "--replicate", str(finer), str(table),
+                 "--out", str(tmp_path / "replicated.csv")]) == 0
+    rep = np.genfromtxt(tmp_path / "replicated.csv", delimiter=",", names=True)
+    assert np.allclose(rep["shift_log_r0"], vs["shift_log_b_vs_a"]) and np.allclose(rep["shift_log_r1"], -rep["shift_log_r0"])
+    assert np.allclose(rep["shift_log_b_vs_a"], 0) and np.allclose(rep["scatter_log"], np.abs(vs["shift_log_b_vs_a"]))
+    assert np.all(rep["shift_over_scatter"] < 1e-9)
+    assert main(["sieve-compare", str(table), str(finer), "--replicate", str(finer), str(table)[:-4] + "_none.csv",
+                 "--out", str(tmp_path / "x.csv")]) != 0  # a replicate table that is not there
     finer.with_suffix(".json").unlink()
     with pytest.raises(DeckError, match="no record finer.json"):
         sieving.read_progress(finer)

@@ -303,6 +303,37 @@ def compare_progress(a: Progress, b: Progress, rtol: float = 1e-6) -> dict[str, 
     return {k: np.array(v, float) for k, v in cols.items()}
 
 
+def compare_replicated(a: list[Progress], b: list[Progress]) -> dict[str, np.ndarray]:
+    """Two sweep points sieved at several insertions each (a[r] and b[r] the same insertion r), at the
+    check times every table has: the shift of b against a per insertion and its mean, against the
+    insertion scatter as the report computes it (comparison.shifts): the rms shift between insertion 0
+    and each other insertion, at both points. > 0: b coarser."""
+    if len(a) != len(b) or len(a) < 2:
+        raise DeckError(f"replicated comparison needs the same number (>= 2) of insertions per point, "
+                        f"not {len(a)} and {len(b)}")
+    pairs = [compare_progress(x, y) for x, y in zip(a, b)]
+    spread = [compare_progress(a[0], x) for x in a[1:]] + [compare_progress(b[0], y) for y in b[1:]]
+    times = pairs[0]["time_s"]
+    for c in pairs[1:] + spread:
+        times = times[np.isclose(times[:, None], c["time_s"][None, :], rtol=1e-6, atol=0.0).any(axis=1)]
+    if not len(times):
+        raise DeckError("the insertions' progress tables have no check time in common")
+
+    def at(c, key):
+        keep = [int(np.flatnonzero(np.isclose(c["time_s"], t, rtol=1e-6, atol=0.0))[0]) for t in times]
+        return c[key][keep]
+
+    moved = np.array([at(c, "shift_log_b_vs_a") for c in pairs])
+    scatter = np.sqrt(np.mean(np.square([at(c, "shift_log_b_vs_a") for c in spread]), axis=0))
+    mean = moved.mean(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(scatter > 0, np.abs(mean) / scatter, np.nan)
+    cols = {"time_s": times, "shift_log_b_vs_a": mean, "scatter_log": scatter, "shift_over_scatter": ratio}
+    cols.update({f"shift_log_r{r}": m for r, m in enumerate(moved)})
+    cols.update({f"ks_r{r}": at(c, "ks") for r, c in enumerate(pairs)})
+    return cols
+
+
 def write_time_csv(path: str | Path, result: SieveResult) -> Path:
     return write_csv(path, time_columns(result, *level_history(result.record["run"])))
 

@@ -58,22 +58,33 @@ def sieve(run_dir: Path, out: Path | None, levels: Path | None, plot_path: Path 
 @cli.command("sieve-compare")
 @click.argument("table_a", metavar="A", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.argument("table_b", metavar="B", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option("--replicate", "replicates", type=click.Path(exists=True, dir_okay=False, path_type=Path), nargs=2,
+              multiple=True, metavar="A_R B_R",
+              help="Another insertion of A's point and of B's (repeatable): the shift becomes the mean over the "
+                   "insertions, against their scatter.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), required=True,
-              help="CSV to write: per common check time, d50 of each, B's shift against A, KS, W1.")
-def sieve_compare(table_a: Path, table_b: Path, out: Path) -> None:
+              help="CSV to write: per common check time, d50 of each, B's shift against A, KS, W1 "
+                   "(with --replicate: the mean shift, the insertion scatter, their ratio, each insertion's shift).")
+def sieve_compare(table_a: Path, table_b: Path, replicates: tuple, out: Path) -> None:
     """Two sieves at equal shaking times, from their progress tables (`granuflow sieve DIR --progress`):
     how B's GSD sits against A's (shift on ln size, > 0: B coarser) while both still move. Unfinished
-    sieves are compared only where both have a level check; this is not a final GSD."""
+    sieves are compared only where both have a level check; this is not a final GSD. With --replicate the
+    scatter is the report's (rms shift from insertion 0 to each other insertion, at both points)."""
     from granuflow.analysis import sieve as sieving
     from granuflow.io.tables import write_csv, write_json
 
-    a, b = sieving.read_progress(table_a), sieving.read_progress(table_b)
-    cols = sieving.compare_progress(a, b)
+    paths_a, paths_b = [table_a, *(r[0] for r in replicates)], [table_b, *(r[1] for r in replicates)]
+    a, b = [sieving.read_progress(p) for p in paths_a], [sieving.read_progress(p) for p in paths_b]
+    cols = sieving.compare_replicated(a, b) if replicates else sieving.compare_progress(a[0], b[0])
     out = write_csv(out, cols)
     write_json(out.with_suffix(".json"), {"what": "two sieves at equal shaking times (progress tables)",
-                                          "a": {"table": str(table_a), "point": a.record["point"]},
-                                          "b": {"table": str(table_b), "point": b.record["point"]}})
+                                          "a": [{"table": str(p), "point": x.record["point"]} for p, x in zip(paths_a, a)],
+                                          "b": [{"table": str(p), "point": x.record["point"]} for p, x in zip(paths_b, b)]})
     t, sh = cols["time_s"], cols["shift_log_b_vs_a"]
+    if replicates:
+        click.echo(f"{len(t)} common checks, t = {t[0]:.3g} to {t[-1]:.3g} s, {len(a)} insertions each; at the last: "
+                   f"mean shift {sh[-1]:+.3f} against a scatter of {cols['scatter_log'][-1]:.3f} -> {out}")
+        return
     click.echo(f"{len(t)} common checks, t = {t[0]:.3g} to {t[-1]:.3g} s; B against A at the last: shift "
                f"{sh[-1]:+.3f}, d50 {cols['d50_a_mm'][-1]:.3g} -> {cols['d50_b_mm'][-1]:.3g} mm -> {out}")
 
