@@ -37,6 +37,7 @@ COMPLETE = "run.complete.json"
 FAILED = "run.failed.json"
 LOCK = "run.lock"  # held by the live `granuflow run` (engine.runner.RunLock)
 PIECES = "pieces.jsonl"  # one line per engine attempt: a run in pieces keeps its whole wall time
+RESUME_DECK = "in.resume.liggghts"  # the deck a run resumed from a restart file reads
 
 
 def sha256(path: str | Path) -> str:
@@ -171,12 +172,22 @@ class Manifest:
         """Where the config file lay (its path) is provenance, not identity: the same keys and values
         given as another path (absolute, from another directory) still resume the run. So are the
         default ranks and launcher (`run --np` overrides them; a restart is read on any rank count)."""
-        a, b = self.to_json(), other.to_json()
-        for m in (a, b):
-            m["config"].pop("path", None)
-            m["run"].pop("np", None)
-            m["run"].pop("launcher", None)
-        return all(a[k] == b[k] for k in self.IDENTITY)
+        return self._identity() == other._identity()
+
+    def same_run(self, other: "Manifest") -> bool:
+        """The same deck but for its resume deck (and so its template's hash): the same fresh deck
+        made the restart files, so an unfinished run carries on under the new resume deck."""
+        return self._identity(resume_deck=False) == other._identity(resume_deck=False)
+
+    def _identity(self, resume_deck: bool = True) -> dict:
+        m = self.to_json()
+        m["config"].pop("path", None)
+        m["run"].pop("np", None)
+        m["run"].pop("launcher", None)
+        if not resume_deck:
+            m["template"].pop("sha256", None)
+            m["files"].pop(RESUME_DECK, None)
+        return {k: m[k] for k in self.IDENTITY}
 
 
 def write_manifest(directory: Path, manifest: Manifest) -> Path:

@@ -1,9 +1,11 @@
 """A run directory has one live engine, dies with its runner, survives an unreadable restart,
-leaves no forced restarts, warns when the bed does not follow the drum; periodic dumps work."""
+resumes from the restart LIGGGHTS writes when signalled, keeps an unfinished run under a new resume
+deck, warns when the bed does not follow the drum; periodic dumps work."""
 
 from __future__ import annotations
 
 import copy
+import json
 import os
 import signal
 import subprocess
@@ -19,6 +21,7 @@ from granuflow.engine.logwatch import LogWatcher
 from granuflow.engine.runner import run
 from granuflow.errors import DeckError
 from granuflow.io.dump import read_state
+from granuflow.rundir import MANIFEST, RESUME_DECK
 from granuflow.scenes.render import Point, render
 
 CLI = [sys.executable, "-m", "granuflow.cli.__main__"]
@@ -57,7 +60,8 @@ def _start(deck):
 @pytest.mark.engine
 def test_one_live_run_per_deck_and_the_engine_dies_with_its_runner(smoke_study, fill_run, tmp_path):
     deck = tmp_path / "gran"
-    render(smoke_study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
+    study = _study(smoke_study, drum__revolutions=0.5)  # still in its main run when the runner is killed
+    render(study, "granulate", Point(SMOKE_FILL, SMOKE_LIQUID), deck, source=fill_run)
     proc = _start(deck)
     with pytest.raises(DeckError, match=rf"being run by another granuflow run \(PID {proc.pid}, run.lock\)"):
         run(deck)
@@ -68,8 +72,12 @@ def test_one_live_run_per_deck_and_the_engine_dies_with_its_runner(smoke_study, 
     while _engines_in(deck) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _engines_in(deck), "an engine outlived its runner"
-    record = run(deck)  # the lock died with the runner: the run resumes
-    assert record.resumed_from_step >= 2000 and not list(deck.glob("restart_forced_*"))
+    # the engine, told by the kernel, wrote a restart of the step it stopped at: the run resumes from it
+    stopped = LogWatcher(deck / "log.liggghts").poll()
+    assert any("Forced restart written" in w for w in stopped.warnings)
+    record = run(deck)  # the lock died with the runner
+    assert record.resumed_from_step == stopped.last["Step"] >= 2000 and not list(deck.glob("restart_forced_*"))
+    assert (deck / "restart" / f"forced.{record.resumed_from_step}.restart").exists()
 
 
 @pytest.mark.engine
@@ -82,17 +90,46 @@ def test_an_unreadable_latest_restart_falls_back_to_the_previous_one(smoke_study
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
     proc.communicate(timeout=30)
-    assert not list(deck.glob("restart_forced_*"))  # LIGGGHTS's signal restart does not stay behind
-    confirmed = LogWatcher(deck / "log.liggghts").poll().last["Step"]
-    steps = sorted(int(f.name.split(".")[1]) for f in (deck / "restart").glob("*.restart"))
-    latest, previous = [s for s in steps if s <= confirmed][-2:][::-1]
-    path = deck / "restart" / f"granulate.{latest}.restart"
+    assert not list(deck.glob("restart_forced_*"))  # LIGGGHTS's signal restart is moved into restart/
+    confirmed = int(LogWatcher(deck / "log.liggghts").poll().last["Step"])
+    files = sorted((int(f.name.split(".")[1]), f.name) for f in (deck / "restart").glob("*.restart"))
+    (latest, name), (previous, before) = [f for f in files if f[0] <= confirmed][-2:][::-1]
+    assert name == f"forced.{confirmed}.restart"  # the step the engine stopped at
+    path = deck / "restart" / name
     path.write_bytes(path.read_bytes()[: path.stat().st_size // 3])  # e.g. a full disk
     record = run(deck)
     assert record.resumed_from_step == previous and record.steps == study.granulate_steps()
-    assert (deck / "restart" / f"granulate.{latest}.restart.unreadable").exists()
-    assert f"could not read granulate.{latest}.restart" in caplog.text
-    assert f"resuming from granulate.{previous}.restart" in caplog.text
+    assert (deck / "restart" / f"{name}.unreadable").exists()
+    assert f"could not read {name}" in caplog.text and f"resuming from {before}" in caplog.text
+
+
+@pytest.mark.engine
+def test_an_unfinished_run_keeps_its_restart_files_under_a_new_resume_deck(smoke_study, fill_run, tmp_path):
+    """A granuflow upgrade that changes only the resume deck does not cost a run in progress."""
+    point = Point(SMOKE_FILL, SMOKE_LIQUID)
+    deck = render(smoke_study, "granulate", point, tmp_path / "gran", source=fill_run)
+    fresh = (deck / RESUME_DECK).read_text()
+    proc = _start(deck)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=30)
+    restarts = sorted(p.name for p in (deck / "restart").glob("*.restart"))
+    assert restarts and (deck / "post/start.atoms").exists()
+
+    def as_if_rendered_by_another_granuflow(changed: str) -> None:
+        manifest = json.loads((deck / MANIFEST).read_text())
+        manifest["template"]["sha256"] = manifest["files"][changed] = "0" * 64
+        (deck / MANIFEST).write_text(json.dumps(manifest))
+        (deck / changed).write_text("# an older deck\n")
+
+    as_if_rendered_by_another_granuflow(RESUME_DECK)
+    render(smoke_study, "granulate", point, deck, source=fill_run, force=True)
+    assert (deck / RESUME_DECK).read_text() == fresh
+    assert sorted(p.name for p in (deck / "restart").glob("*.restart")) == restarts
+    assert (deck / "post/start.atoms").exists() and not (deck / "run.failed.json").exists()
+    # another fresh deck is another run: its restart files are not this one's
+    as_if_rendered_by_another_granuflow("in.liggghts")
+    render(smoke_study, "granulate", point, deck, source=fill_run, force=True)
+    assert not (deck / "restart").exists() and (deck / RESUME_DECK).read_text() == fresh
 
 
 @pytest.mark.engine

@@ -175,11 +175,16 @@ def test_an_engine_killed_behind_the_runners_back_fails_saying_so(smoke_raw, fil
     assert "signalled from outside granuflow and stopped at step" in err, err[-1500:]
     assert "signalled" in json.loads((deck / "run.failed.json").read_text())["reason"]
     assert not (deck / "run.complete.json").exists() and not (deck / "post" / "final.atoms").exists()
-    assert not list(deck.glob("restart_forced_*"))  # LIGGGHTS's own restart is not left looking like ours
     # its run summary claims every step it was asked for; the profile counts those it made
     cut = profile((deck / "log.liggghts").read_text(), smoke_study["simulation"]["timestep"])
     assert f"for {smoke_study.granulate_steps()} steps" in (deck / "log.liggghts").read_text()
     assert cut["steps"][-1] == cut["step"][-1] - 1 < smoke_study.granulate_steps()
+    # LIGGGHTS's restart of the step it stopped at is kept as ours (not left in the deck), and resumed from
+    stopped = int(cut["step"][-1])
+    assert not list(deck.glob("restart_forced_*")) and (deck / "restart" / f"forced.{stopped}.restart").exists()
+    assert f"resumes from step {stopped}" in err
+    record = run(deck)
+    assert record.resumed_from_step == stopped and record.steps == smoke_study.granulate_steps()
 
 
 def test_force_reruns_from_scratch(smoke_study, tmp_path):

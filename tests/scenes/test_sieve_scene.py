@@ -313,9 +313,19 @@ def test_an_interrupted_sieve_resumes_from_its_restart_file(tmp_path, smoke_raw,
     assert not (tmp_path / "gsd.csv").exists() and not (out / "post/gsd.csv").exists()
     assert json.loads((tmp_path / "so_far.json").read_text())["finished"] is False
     _compare_progress_tables(tmp_path / "so_far.csv", tmp_path)
-    record = run(out)
-    assert record.resumed_from_step >= 4000 and record.resumed_from_step % 2000 == 0
+    assert (out / "restart" / f"forced.{LogWatcher(out / 'log.liggghts').poll().last['Step']:.0f}.restart").exists()
+    record = run(out)  # from the restart LIGGGHTS wrote when signalled, between two checks
+    assert record.resumed_from_step > 5000
     assert record.end_reason in ("steady", "time_limit") and (record.end_reason == "steady" or record.steps == 10000)
+    # it runs on to the next check first: the checks and the end are the uninterrupted run's
+    uninterrupted = shutil.copytree(out, tmp_path / "uninterrupted", ignore=shutil.ignore_patterns(
+        "restart", "dumps", "post", "log.liggghts", "*.json", "pieces.jsonl", "screen.txt"))
+    shutil.copy(out / "manifest.json", uninterrupted)
+    again = run(uninterrupted)
+    assert again.resumed_from_step == 0 and (again.end_reason, again.steps) == (record.end_reason, record.steps)
+    (t_a, m_a), (t_b, m_b) = sieving.level_history(uninterrupted), sieving.level_history(out)
+    assert np.array_equal(t_a, t_b)  # the masses agree to the last digit here; a resume need not (README)
+    assert np.allclose(m_a, m_b, rtol=0, atol=0.02 * m_a[0].sum())
     levels = (out / "post/levels.txt").read_text()
     assert levels.startswith("t ") and f"# resumed at t = {record.resumed_from_step * 1e-5:g}" in levels
     result = sieving.analyse(out)  # mass conserved, every particle on a level

@@ -32,6 +32,7 @@ from granuflow.rundir import (
     FAILED,
     LOCK,
     PIECES,
+    RESUME_DECK,
     Completion,
     Manifest,
     now,
@@ -106,12 +107,13 @@ def _clear_outputs(run_dir: Path, keep: list[str] = ()) -> None:
 
 def _fail(run_dir: Path, manifest: Manifest, reason: str, line: str = "") -> EngineError:
     # Partial outputs must not look usable; what a resume needs (written before any restart) stays.
-    has_restart = latest_restart(run_dir) is not None
+    restart = latest_restart(run_dir)
+    has_restart = restart is not None
     keep = manifest.run.resume_keeps if has_restart else ()
     _clear_outputs(run_dir, keep)
     (run_dir / FAILED).write_text(json.dumps({"scene": manifest.scene, "reason": reason, "log_line": line,
                                               "at": now()}, indent=2) + "\n")
-    hint = f"; restart files kept: `granuflow run {run_dir}` resumes" if has_restart else ""
+    hint = f"; restart files kept: `granuflow run {run_dir}` resumes from step {restart[1]}" if has_restart else ""
     quoted = f"\n  log: {line}" if line else ""
     return EngineError(f"{manifest.scene} run in {run_dir} failed: {reason}{hint}{quoted}")
 
@@ -184,10 +186,11 @@ class RunLock:
 def _run_locked(run_dir: Path, manifest: Manifest, np: int, launcher: str, force: bool, fresh: bool) -> Completion:
     plan = manifest.run
     keeps = plan.resume_keeps
-    _remove_forced_restarts(run_dir)
+    earlier = LogWatcher(run_dir / LOG).poll() if (run_dir / LOG).exists() else None
+    _keep_forced_restart(run_dir, earlier)  # left by an engine whose runner died (SIGKILL, a machine's end)
     # A restart file is complete once the log shows a later thermo line (LIGGGHTS writes restarts
     # before thermo output): one cut short by a kill mid-write is never resumed from.
-    last_step = LogWatcher(run_dir / LOG).poll().last.get("Step") if (run_dir / LOG).exists() else None
+    last_step = earlier.last.get("Step") if earlier else None
     upto = int(last_step) if last_step is not None else None
     resume = latest_restart(run_dir, upto) if plan.resumable and not (fresh or force) else None
     if resume and not all((run_dir / k).exists() for k in keeps):
@@ -239,7 +242,7 @@ def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) 
     deck, first = "in.liggghts", 0
     if resume:
         path, first = resume
-        deck = "in.resume.liggghts"
+        deck = RESUME_DECK
         variables = {"restart_file": path.relative_to(run_dir).as_posix()}
         log.info("resuming %s from %s (step %d of %d)", run_dir, path.name, first, total)
     (run_dir / LOG).unlink(missing_ok=True)
@@ -263,7 +266,7 @@ def _attempt(run_dir: Path, manifest: Manifest, np: int, launcher: str, resume) 
             finally:
                 _kill(proc)
                 progress.close()
-                _remove_forced_restarts(run_dir)
+                _keep_forced_restart(run_dir, watcher.poll())
                 _record_piece(run_dir, watcher, started, t0, np, first, proc.returncode)
         state = watcher.poll()
         if resume and proc.returncode != 0 and not state.last:  # died before its first thermo line
@@ -291,13 +294,32 @@ def _record_piece(run_dir: Path, watcher: LogWatcher, started: str, t0: float, n
 
 
 FORCED_RESTART = "Forced restart written"
+#: A resume deck with this line continues correctly from any step, not only from its scheduled restarts.
+RESUMES_ANY_STEP = "granuflow: resumes from any step"
+_FORCED = re.compile(r"^restart_forced_liggghts_(\d+)\.data$")
 
 
-def _remove_forced_restarts(run_dir: Path) -> None:
-    """LIGGGHTS writes restart_forced_*.data when it is signalled: not ours to resume from (our
-    restart files are in restart/), so it never stays behind looking like an output."""
-    for p in Path(run_dir).glob("restart_forced_*"):
-        p.unlink(missing_ok=True)
+def _keep_forced_restart(run_dir: Path, state: LogState | None) -> int | None:
+    """LIGGGHTS answers a SIGTERM (granuflow's own stop, scancel, a runner that died) with a restart at
+    the step it stopped, restart_forced_liggghts_<step>.data. Kept as restart/forced.<step>.restart when
+    the log confirms it (its warning, then the thermo line of that step) and the resume deck continues
+    from any step, so a cut-off piece loses nothing; removed otherwise, never left looking like an output."""
+    confirmed = state.last.get("Step") if state is not None else None
+    written = state is not None and any(FORCED_RESTART in w for w in state.warnings)
+    deck = run_dir / RESUME_DECK
+    any_step = deck.exists() and RESUMES_ANY_STEP in deck.read_text()
+    kept = None
+    for p in sorted(Path(run_dir).glob("restart_forced_*")):
+        m = _FORCED.match(p.name)
+        step = int(m.group(1)) if m else None
+        if kept is None and written and any_step and step is not None and step == confirmed and p.stat().st_size:
+            (run_dir / "restart").mkdir(exist_ok=True)
+            p.replace(run_dir / "restart" / f"forced.{step}.restart")
+            kept = step
+            log.info("%s: kept LIGGGHTS's restart at step %d (written when it was signalled)", run_dir, step)
+        else:
+            p.unlink(missing_ok=True)
+    return kept
 
 
 def _raise_interrupt(*_):
@@ -322,7 +344,7 @@ def _conclude(run_dir: Path, manifest: Manifest, watcher: LogWatcher, proc, *, n
         if any(FORCED_RESTART in w for w in state.warnings):  # LIGGGHTS's answer to a SIGTERM: exit 0
             step = int(state.last.get("Step", 0))
             raise _fail(run_dir, manifest, f"the liggghts process was signalled from outside granuflow and stopped "
-                        f"at step {step} of {plan.max_steps} (LIGGGHTS wrote a forced restart and exited 0, "
+                        f"at step {step} of {plan.max_steps} (LIGGGHTS wrote its restart of that step and exited 0, "
                         f"without {', '.join(absent)})", state.last_line)
         raise _fail(run_dir, manifest, f"LIGGGHTS finished but did not write {', '.join(absent)}", state.last_line)
     end = state.markers.get("end", {})

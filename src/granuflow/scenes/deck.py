@@ -68,7 +68,8 @@ class DeckWriter:
         """Move the staged deck to `out`. Re-rendering an identical deck keeps the existing one,
         with its run products and restart files, so that an interrupted run can still resume.
         ``extend``: the deck replaces the one in `out` but its run's restart files, dumps and log stay,
-        so that the run carries on from its last restart (a longer run of the same deck)."""
+        so that the run carries on from its last restart (a longer run of the same deck). So does an
+        unfinished run whose deck changed only in its resume deck (a newer granuflow's)."""
         manifest = self.staged(manifest)
         write_manifest(self.staging, manifest)
         old = _existing(self.out)
@@ -76,7 +77,8 @@ class DeckWriter:
             self.discard()
             return self.out
         _refuse_if_running(self.out, self.discard)
-        if extend and old is not None:
+        unfinished = old is not None and not (self.out / COMPLETE).exists() and old.same_run(manifest)
+        if old is not None and (extend or unfinished):  # unfinished: only the resume deck is new
             self._replace_deck(old)
             return self.out
         if self.out.exists():

@@ -13,7 +13,7 @@ from granuflow import __version__
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.resources import template_dir
-from granuflow.rundir import (FORMAT, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, read_manifest,
+from granuflow.rundir import (FORMAT, RESUME_DECK, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, read_manifest,
                               sha256)
 from granuflow.scenes import common, registry
 from granuflow.scenes.base import Scene
@@ -112,7 +112,7 @@ def build_manifest(study: Study, spec: Scene, point: Point, plan, deck: DeckWrit
                "provenance": f"granuflow {__version__}, config {part.hash}"}
     deck.add_text("in.liggghts", template.render(**context, resume=False))
     if plan.resumable:
-        deck.add_text("in.resume.liggghts", template.render(**context, resume=True))
+        deck.add_text(RESUME_DECK, template.render(**context, resume=True))
     engine = study["engine"]
     manifest = Manifest(
         format=FORMAT, scene=scene, backend=spec.backend, point=point,
