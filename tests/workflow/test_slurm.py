@@ -240,8 +240,8 @@ def test_smoke_engine_np2(cluster, tmp_path_factory):
 @slurm
 def test_walltime_kill_resumes_from_restart_files(np1_sweep):
     """A granulate job killed at its walltime (TIMEOUT: SLURM checks limits every 30 s, so 60-90 s into a
-    1-minute job) is retried by the profile (`retries`) and resumes from its last restart file; each
-    attempt keeps its log."""
+    1-minute job) is retried by the profile (`retries`) and resumes from the restart LIGGGHTS wrote at
+    the step it was stopped; each attempt keeps its log."""
     workdir, _ = np1_sweep
     # ~2 min of engine time at the rate this machine just measured: killed in attempt 1, done in attempt 2
     base = config.load(workdir / "smoke.yaml")
@@ -262,7 +262,9 @@ def test_walltime_kill_resumes_from_restart_files(np1_sweep):
     logs = workdir / "logs/smoke/granulate"
     first, second = (logs / "f0.1_L0.12.log").read_text(), (logs / "f0.1_L0.12.attempt2.log").read_text()
     assert "interrupted" in first and "restart files kept" in first, first[-2000:]
-    assert f"(step {record['resumed_from_step']} of" in second, second[-2000:]
+    # at the walltime's SIGTERM LIGGGHTS wrote a restart of the step it stopped at: nothing lost
+    assert f"kept LIGGGHTS's restart at step {record['resumed_from_step']}" in first, first[-2000:]
+    assert f"from forced.{record['resumed_from_step']}.restart (step {record['resumed_from_step']} of" in second
 
 
 @slurm
