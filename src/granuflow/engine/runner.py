@@ -108,12 +108,11 @@ def _clear_outputs(run_dir: Path, keep: list[str] = ()) -> None:
 def _fail(run_dir: Path, manifest: Manifest, reason: str, line: str = "") -> EngineError:
     # Partial outputs must not look usable; what a resume needs (written before any restart) stays.
     restart = latest_restart(run_dir)
-    has_restart = restart is not None
-    keep = manifest.run.resume_keeps if has_restart else ()
+    keep = manifest.run.resume_keeps if restart else ()
     _clear_outputs(run_dir, keep)
     (run_dir / FAILED).write_text(json.dumps({"scene": manifest.scene, "reason": reason, "log_line": line,
                                               "at": now()}, indent=2) + "\n")
-    hint = f"; restart files kept: `granuflow run {run_dir}` resumes from step {restart[1]}" if has_restart else ""
+    hint = f"; restart files kept: `granuflow run {run_dir}` resumes from step {restart[1]}" if restart else ""
     quoted = f"\n  log: {line}" if line else ""
     return EngineError(f"{manifest.scene} run in {run_dir} failed: {reason}{hint}{quoted}")
 

@@ -13,8 +13,8 @@ from granuflow import __version__
 from granuflow.config import Study
 from granuflow.errors import DeckError
 from granuflow.resources import template_dir
-from granuflow.rundir import (FORMAT, RESUME_DECK, ConfigSlice, Manifest, Point, RunPlan, now, read_completion, read_manifest,
-                              sha256)
+from granuflow.rundir import (FORMAT, RESUME_DECK, ConfigSlice, Manifest, Point, RunPlan, now, read_completion,
+                              read_manifest, sha256)
 from granuflow.scenes import common, registry
 from granuflow.scenes.base import Scene
 from granuflow.scenes.deck import DeckWriter
