@@ -3,7 +3,7 @@
 # lifter bars, 5 mm high and 3 mm wide, on the wall (docs/study/bed_motion.md: in the smooth drum the wet bed
 # rides on the wall as a solid lump and never tumbles; with these bars it is carried to ~85 deg and falls).
 # The bars turn with the mesh (drum.rotation moving_mesh); the fills have them too. Dumps every 0.1 s, to
-# follow the bed's motion (granuflow bed-motion RUN). f = 4 and 8 %; two insertions (run first at f = 4 %).
+# follow the bed's motion (granuflow bed-motion RUN). f = 4, 8 and 16 %; two insertions (run first at f = 4 %).
 #   bash scripts/sweep.sh config/study-lifters.yaml --cores 2
 name: study-lifters
 seed: 20261213                 # every random choice derives from this
@@ -52,7 +52,7 @@ simulation:
   settle_speed: 0.005          # m/s rms, settled below this
 
 sweep:
-  fill_levels: [0.04, 0.08]
+  fill_levels: [0.04, 0.08, 0.16]
   liquid_contents: [0.12, 0.30]
   replicates: 2                # two insertions per point: the scatter in the tumbling bed
 
