@@ -4,13 +4,19 @@ LIGGGHTS through the coupled driver, seconds), the bad-input errors at render, r
 
 from __future__ import annotations
 
+import json
+import os
+import signal
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from granuflow import config
+from granuflow.engine.logwatch import LogWatcher
 from granuflow.engine.runner import run
 from granuflow.errors import ConfigError
 from granuflow.io.dump import read_state
@@ -79,6 +85,70 @@ def test_resume_continues_from_restart_and_fluid_state(settle_run, tmp_path):
     # measured: max 8.8e-6 m per particle after 0.02 s (contacts amplify it), the bed's mean y the same
     assert np.abs(again.x - final.x).max() < 5e-5
     assert again.x[:, 1].mean() == pytest.approx(final.x[:, 1].mean(), abs=1e-6)
+
+
+def _settling_in_background(deck, past: int):
+    """`granuflow run deck` in the background, once its log shows a step after `past` (an earlier piece's
+    log shows at most its own last step); with its driver's PID."""
+    proc = subprocess.Popen([sys.executable, "-m", "granuflow.cli.__main__", "run", str(deck)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        last = LogWatcher(deck / "log.liggghts").poll().last if (deck / "log.liggghts").exists() else None
+        if last and int(last["Step"]) > past:
+            break
+        time.sleep(0.05)
+    kids = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+    assert kids, "the run ended before it could be signalled"
+    return proc, int(kids[0])
+
+
+def _running_in(deck) -> list[int]:
+    """PIDs whose working directory is the run (the driver and its LIGGGHTS worker)."""
+    found = []
+    for d in Path("/proc").iterdir():
+        try:
+            if d.name.isdigit() and Path(os.readlink(d / "cwd")) == deck.resolve():
+                found.append(int(d.name))
+        except OSError:
+            continue
+    return found
+
+
+def _stopped_step(deck) -> int:
+    return int(LogWatcher(deck / "log.liggghts").poll().markers["stopped"]["step"])
+
+
+def test_a_signalled_settling_stops_with_a_restart_of_its_step(smoke_raw, granulate_run, tmp_path):
+    """A SIGTERM (the runner's own, scancel, a walltime; or one to the driver alone) ends the coupled run
+    after the interval in progress with LIGGGHTS's restart and the fluid state of that step: nothing lost."""
+    smoke_raw["simulation"]["restart_interval"] = 10**6  # no scheduled restart within the run
+    study = study_with(smoke_raw, end_time=0.1, dump_interval=0.01)
+    deck = tmp_path / "settle"
+    render(study, "settle", POINT, deck, source=granulate_run)
+    k = json.loads((deck / "coupling.json").read_text())["fluid"]["every"]
+
+    proc, _ = _settling_in_background(deck, 2000)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    first = _stopped_step(deck)
+    assert proc.returncode != 0 and "interrupted" in err and f"resumes from step {first}" in err, err[-1500:]
+    assert first >= 2000 and first % k == 0
+    assert (deck / f"restart/settle.{first}.restart").exists() and (deck / f"restart/settle.{first}.fluid.npz").exists()
+    assert not (deck / "run.complete.json").exists() and not (deck / "post/final.atoms").exists()
+    assert not _running_in(deck)  # the worker (its own session) went with the driver
+
+    proc, driver = _settling_in_background(deck, first + 500)  # resumed; now the driver alone is signalled
+    os.kill(driver, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    second = _stopped_step(deck)
+    assert proc.returncode != 0 and "signalled from outside granuflow and stopped at step" in err, err[-1500:]
+    assert second > first and (deck / f"restart/settle.{second}.fluid.npz").exists()
+
+    record = run(deck)
+    assert record.resumed_from_step == second and record.end_reason == "time_limit" and record.steps == 10000
+    steps = [int(line.split(",")[0]) for line in (deck / "post/frames.csv").read_text().splitlines()[1:]]
+    assert steps == list(range(0, 10001, 1000))  # every frame once, across three pieces
 
 
 @pytest.mark.parametrize("settle, match", [

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import ctypes
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -216,6 +217,14 @@ def _worker(conn, path, args):
 
 # ----------------------------------------------------------------------------- caller side
 
+def _die_with_caller() -> None:
+    """In the worker before exec. Its own session: a signal to the caller's process group (the
+    runner's SIGTERM, scancel, Ctrl-C) reaches only the caller, which can then stop at a step it can
+    restart from. SIGKILL when the caller dies (Linux PR_SET_PDEATHSIG), so no worker outlives it."""
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+
+
 def _error_line(*paths: Path) -> str:
     """LIGGGHTS's ERROR line (with the next line, which often names the offending command)."""
     for path in paths:
@@ -251,7 +260,7 @@ class Library:
         self._proc = subprocess.Popen(
             [sys.executable, "-m", "granuflow.engine.library", str(child.fileno()), path, *args],
             cwd=self.workdir, pass_fds=(child.fileno(),), stdin=subprocess.DEVNULL,
-            stdout=self._worker_out, stderr=subprocess.STDOUT)
+            stdout=self._worker_out, stderr=subprocess.STDOUT, start_new_session=True, preexec_fn=_die_with_caller)
         child.close()
         self._conn = Connection(parent.detach())
         self._receive("open")

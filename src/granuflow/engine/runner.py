@@ -335,6 +335,11 @@ def _conclude(run_dir: Path, manifest: Manifest, watcher: LogWatcher, proc, *, n
     if proc.returncode != 0:
         line = launch.first_error(run_dir / LOG, (run_dir / SCREEN).read_text(errors="replace"))
         raise _fail(run_dir, manifest, f"LIGGGHTS exited with code {proc.returncode}", line)
+    if "stopped" in state.markers:  # the coupled driver's answer to a SIGTERM (granuflow.fluid.run): exit 0
+        step = int(state.markers["stopped"].get("step", 0))
+        raise _fail(run_dir, manifest, f"the engine process ({plan.driver}) was signalled from outside granuflow and "
+                    f"stopped at step {step} of {plan.max_steps} (it wrote its restart of that step and exited 0)",
+                    state.last_line)
     bad = _check_expectations(state, manifest)
     if bad:
         raise _fail(run_dir, manifest, *bad)

@@ -24,7 +24,9 @@ writes ``post/frames.csv`` and ``post/fluid.npz``.
 
 Restart: every ``restart_every`` steps the fluid state (``restart/settle.N.fluid.npz``, written
 first, atomically) and then LIGGGHTS's ``restart/settle.N.restart``. Resumed with
-``-var restart_file restart/settle.N.restart`` (the runner's resume), it reads both.
+``-var restart_file restart/settle.N.restart`` (the runner's resume), it reads both. A SIGTERM
+(the runner's stop, scancel, a SLURM walltime) ends the run after the coupling interval in progress,
+with the pair written at that step and ``GRANUFLOW stopped step=N``: a piece cut off loses nothing.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+import signal
 import sys
 from pathlib import Path
 
@@ -98,6 +101,19 @@ class Driver:
                                   every=f["every"], eps_min=f["eps_min"], kernel=f["kernel"])
         self.frames_index = Path(cfg["frames"]["index"])
         self.monitor = {"drag_number": 0.0, "cfl": 0.0, "eps_min": 1.0, "eps_clipped": 0, "divergence": 0.0}
+        self.signalled = False
+
+    def _signal(self, *_) -> None:
+        self.signalled = True  # acted on between coupling intervals, where the fluid state is whole
+
+    def _write_restart(self, run: CoupledRun, lmp) -> None:
+        # the fluid state first; the LIGGGHTS file under a temporary name, renamed once complete:
+        # a restart file the runner finds always is whole and has its fluid state
+        run.save(self._name("fluid_state", run.step))
+        final = Path(self._name("restart", run.step))
+        tmp = final.with_name(f".{final.name}.tmp")
+        lmp.command(f"write_restart {tmp}")
+        tmp.replace(final)
 
     def _name(self, key: str, step: int) -> str:
         return self.cfg[key].format(step=step)
@@ -115,6 +131,13 @@ class Driver:
                 f"variable gfeps equal {float(m['eps_min'])!r}"]
 
     def run(self, lmp) -> str:
+        previous = signal.signal(signal.SIGTERM, self._signal)
+        try:
+            return self._run(lmp)
+        finally:
+            signal.signal(signal.SIGTERM, previous)
+
+    def _run(self, lmp) -> str:
         cfg = self.cfg
         resume = "restart_file" in self.variables
         frames: list[dict] = []
@@ -155,14 +178,11 @@ class Driver:
             if float((st["x"][:, 1] - st["radius"]).min()) - floor_y <= clearance:
                 reason = "floor"
                 break
-            if restart_every and run.step % restart_every == 0 and run.step < steps:
-                # the fluid state first; the LIGGGHTS file under a temporary name, renamed once complete:
-                # a restart file the runner finds always is whole and has its fluid state
-                run.save(self._name("fluid_state", run.step))
-                final = Path(self._name("restart", run.step))
-                tmp = final.with_name(f".{final.name}.tmp")
-                lmp.command(f"write_restart {tmp}")
-                tmp.replace(final)
+            if restart_every and run.step < steps and (self.signalled or run.step % restart_every == 0):
+                self._write_restart(run, lmp)
+            if self.signalled and run.step < steps:
+                lmp.command(f'print "GRANUFLOW stopped signal=TERM step={run.step}"')
+                return "signal"
         t = run.step * cfg["timestep"]
         out = cfg["outputs"]
         Path(out["fluid"]).parent.mkdir(parents=True, exist_ok=True)
