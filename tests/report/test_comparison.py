@@ -167,6 +167,21 @@ def test_shifts_set_each_effect_against_the_replicate_scatter(tmp_path):
     assert len(t["method"][rotation]) == 2 and set(t["frame_from"][rotation]) == {"start"}
     sieve = t["method"] == "sieve"
     assert np.isnan(t["scatter_log"][sieve]).all() and t["shift_log"][sieve][0] == pytest.approx(0.0)
+    # on the curves' own sizes (0.5, 1.5, 3 mm) the replicate's F 0.05 / 0.4 vs 0.1 / 0.5 weigh ln 3 and ln 2
+    assert t["scatter_log_full"][liquid][0] == pytest.approx(0.05 * np.log(3) + 0.1 * np.log(2))
+    assert t["full_over_scatter"][liquid][0] == pytest.approx(0.0)
+
+
+def test_a_shift_above_the_top_sieve_is_seen_only_on_the_curves_own_sizes(tmp_path):
+    # settling: 20 % seeds at 3 mm, the rest one granule of 9 mm at L 12 % and of 18 mm at L 30 %
+    files = [_write(tmp_path / f"settle{q}/gsd.csv", [3.0, big], [0.2, 1.0], "settle", "liggghts", "final", 0.16, q)
+             for q, big in [(0.12, 9.0), (0.3, 18.0)]]
+    comparison.report(files, tmp_path / "out")
+    t = read_csv(tmp_path / "out/shifts.csv")
+    liquid = t["factor"] == "liquid"
+    assert t["shift_log"][liquid][0] == pytest.approx(0.0)  # the sieves (top 4 mm) see 20 % below 4 mm twice
+    assert t["shift_log_full"][liquid][0] == pytest.approx(0.8 * np.log(2))
+    assert np.isnan(t["scatter_log_full"][liquid][0])  # one insertion
 
 
 def test_summary_reads_the_study_s_landmarks_off_each_curve(tmp_path):

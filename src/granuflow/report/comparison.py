@@ -342,30 +342,36 @@ def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
     control) and from the control to the final state, against the run-to-run scatter. shift_log: the signed shift on ln size
     (analysis.gsd.shift_log, > 0: coarser at `to`), the mean over the replicates both points have;
     scatter_log: the rms shift between replicate 0 and each other replicate, over both points
-    (nan with one replicate). All on the first point's sieve apertures."""
+    (nan with one replicate). Both on the first point's sieve apertures, so as the study's sieve
+    series sees them: nothing above the top sieve counts. shift_log_full, scatter_log_full: the same
+    on the curves' own sizes (above the top sieve too, where settling and the network methods put
+    much of their mass; a censored curve, the sieve's, still only up to its top sieve)."""
     groups: dict = {}
     for c in curves:
         groups.setdefault((c.label, c.frame, c.fill, c.liquid), {})[c.replicate] = c
 
-    def spread(reps, grid):
-        base = reps.get(0)
-        others = [c.gsd.on_sieves(grid) for r, c in sorted(reps.items()) if r and base is not None]
-        return [shift_log(base.gsd.on_sieves(grid), o, grid) for o in others]
+    def moved_and_scatter(a, b, common, grid):
+        """grid None: on the curves' own sizes."""
+        def sh(x, y):
+            return shift_log(x.gsd, y.gsd) if grid is None else shift_log(x.gsd.on_sieves(grid),
+                                                                          y.gsd.on_sieves(grid), grid)
+        noise = [sh(reps[0], c) for reps in (a, b) if 0 in reps for r, c in sorted(reps.items()) if r]
+        mean = float(np.mean([sh(a[r], b[r]) for r in common]))
+        scatter = float(np.sqrt(np.mean(np.square(noise)))) if noise else np.nan
+        return mean, scatter
 
     def row(label, factor, a_at, b_at, a, b):
         """a_at, b_at: (frame, fill, liquid) of the two points."""
-        grid = next(iter(a.values())).sieve_series_mm
         common = sorted(set(a) & set(b))
         if not common:
             return None
-        moved = [shift_log(a[r].gsd.on_sieves(grid), b[r].gsd.on_sieves(grid), grid) for r in common]
-        noise = spread(a, grid) + spread(b, grid)
-        scatter = float(np.sqrt(np.mean(np.square(noise)))) if noise else np.nan
-        mean = float(np.mean(moved))
+        mean, scatter = moved_and_scatter(a, b, common, next(iter(a.values())).sieve_series_mm)
+        full, full_scatter = moved_and_scatter(a, b, common, None)
         return (label, factor, a_at[1], b_at[1], a_at[2], b_at[2], a_at[0], b_at[0], mean, len(common), scatter,
                 abs(mean) / scatter if scatter > 0 else np.nan,
                 float(np.mean([a[r].gsd.quantile(0.5) for r in common])),
-                float(np.mean([b[r].gsd.quantile(0.5) for r in common])))
+                float(np.mean([b[r].gsd.quantile(0.5) for r in common])),
+                full, full_scatter, abs(full) / full_scatter if full_scatter > 0 else np.nan)
 
     rows = []
     for label in sorted({k[0] for k in groups}):
@@ -389,7 +395,8 @@ def shifts(curves: list[Curve]) -> dict[str, np.ndarray]:
                 rows.append(row(label, "rotation", ("start", f, q), ("final", f, q), start, reps))
     rows = [r for r in rows if r is not None]
     names = ["method", "factor", "fill_from", "fill_to", "liquid_from", "liquid_to", "frame_from", "frame_to",
-             "shift_log", "replicates", "scatter_log", "shift_over_scatter", "d50_from_mm", "d50_to_mm"]
+             "shift_log", "replicates", "scatter_log", "shift_over_scatter", "d50_from_mm", "d50_to_mm",
+             "shift_log_full", "scatter_log_full", "full_over_scatter"]
     cols = list(zip(*rows)) if rows else [()] * len(names)
     return {n: np.array(v) for n, v in zip(names, cols)}
 
